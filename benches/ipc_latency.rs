@@ -1,7 +1,7 @@
 //! Benchmarks of the rig link (not timed tests): `cargo bench --bench ipc_latency [-- --messages N]`.
 //!
 //! 1. Command → state round trip between two processes, the same payloads (`rbrps::ipc::{Command,
-//!    State}`, 56 and 224 bytes) over three transports in one run: iceoryx2 (the rbrps services, event
+//!    State}`, 56 and 240 bytes) over three transports in one run: iceoryx2 (the rbrps services, event
 //!    wake-up: the peer sleeps in the listener, the sender notifies), a UDP socket on 127.0.0.1 and a Unix
 //!    datagram socket (both with blocking receives, the kernel's own wake-up). The peer answers every
 //!    command with a state at once (it is an echo, not the 200 Hz controller, whose cycle would dominate).

@@ -10,7 +10,7 @@ import iceoryx2 as iox2
 
 
 class State(ctypes.Structure):
-    """rbrps::ipc::State::v1, 224 bytes, alignment 8 (docs/ipc.md)."""
+    """rbrps::ipc::State::v2, 240 bytes, alignment 8 (docs/ipc.md)."""
 
     _fields_ = [
         ("heartbeat", ctypes.c_uint64),
@@ -31,15 +31,18 @@ class State(ctypes.Structure):
         ("brakes_engaged", ctypes.c_uint8 * 4),
         ("pair", ctypes.c_uint8 * 2),
         ("reserved", ctypes.c_uint8 * 2),
+        ("card_pulses", ctypes.c_uint16 * 4),
+        ("card_errors", ctypes.c_uint16),
+        ("reserved2", ctypes.c_uint8 * 6),
     ]
 
     @staticmethod
     def type_name() -> str:
-        return "rbrps::ipc::State::v1"
+        return "rbrps::ipc::State::v2"
 
 
 MODES = ["IDLE", "RUNNING", "SWITCHING", "HOLD", "FAULT"]
-assert ctypes.sizeof(State) == 224
+assert ctypes.sizeof(State) == 240
 
 rig = sys.argv[1] if len(sys.argv) > 1 else "sim"
 config = iox2.config.default()

@@ -4,11 +4,9 @@
 //! `/dev/shm` or under its root.
 
 mod common;
-use common::procs::{Proc, Universe};
+use common::procs::{Proc, Universe, Watcher};
 use std::process::Command;
 
-use rbrps::ipc::State;
-use rbrps::ipc::services::ClientPorts;
 use std::time::{Duration, Instant};
 
 const WATCHDOG: Duration = Duration::from_millis(100);
@@ -32,8 +30,7 @@ impl Link {
     }
 
     fn watcher(&self) -> Watcher {
-        let config = self.u.settings.config().unwrap();
-        Watcher { ports: ClientPorts::open(&config, &self.u.settings.rig, "watcher").unwrap() }
+        self.u.watcher()
     }
 
     fn shm_files(&self) -> Vec<String> {
@@ -42,42 +39,6 @@ impl Link {
 
     fn finish(self) {
         self.u.finish()
-    }
-}
-
-/// This process as a watcher of the state stream.
-struct Watcher {
-    ports: ClientPorts,
-}
-
-impl Watcher {
-    /// Every state that arrives within `timeout`, until `stop` says so; returns the states seen.
-    fn watch(&self, timeout: Duration, mut stop: impl FnMut(&State, Instant) -> bool) -> Vec<State> {
-        let since = Instant::now();
-        let mut seen = Vec::new();
-        while since.elapsed() < timeout {
-            self.ports.wait_state_event(Duration::from_millis(5)).unwrap();
-            while let Some(s) = self.ports.state.receive().unwrap() {
-                seen.push(*s);
-                if stop(&s, Instant::now()) {
-                    return seen;
-                }
-            }
-        }
-        panic!("condition not met within {timeout:?}; last state {:?}", seen.last());
-    }
-
-    fn wait_alive(&self) -> State {
-        let mut first = None;
-        let states = self.watch(Duration::from_secs(10), |s, _| {
-            let f = *first.get_or_insert(s.heartbeat);
-            s.heartbeat > f + 2
-        });
-        *states.last().unwrap()
-    }
-
-    fn wait_running(&self) -> State {
-        *self.watch(Duration::from_secs(10), |s, _| s.mode == 1 && s.released_count() == 2).last().unwrap()
     }
 }
 

@@ -1,6 +1,7 @@
-//! `rbrps controller --sim`: the controller process (SPEC §5, §6), and the hidden `rbrps demo-executor`
+//! `rbrps controller --sim | --port DEVICE`: the controller process (SPEC §5, §6), and the hidden `rbrps demo-executor`
 //! that streams the demonstration trajectory (used by the multi-process tests).
 
+use super::maestro;
 use super::output::emit;
 use super::{Cli, CliResult, Failure};
 use anyhow::anyhow;
@@ -9,6 +10,7 @@ use rbrps::executor::{Executor, ExecutorError, ExecutorOptions, demo_trajectory}
 use rbrps::ipc::IpcSettings;
 use rbrps::ipc::controller_loop::{self, LoopOptions, Ticks};
 use rbrps::model::RobotModel;
+use rbrps::rig::Rig;
 use rbrps::rig::sim::{SimOptions, SimRig};
 use serde::Serialize;
 use std::path::PathBuf;
@@ -43,9 +45,16 @@ pub struct ControllerArgs {
     /// Drive the simulated rig.
     #[arg(long, conflicts_with = "port")]
     pub sim: bool,
-    /// Serial device of the servo card (Pololu Maestro).
+    /// Serial device of the servo card (Pololu Maestro command port, e.g. /dev/ttyACM0).
     #[arg(long, value_name = "DEVICE")]
     pub port: Option<PathBuf>,
+    /// Baud rate of the serial port (default: the rig file's; the Maestro's USB port ignores it).
+    #[arg(long, value_name = "N", requires = "port")]
+    pub baud: Option<u32>,
+    /// Rig file: channels, calibration, brake timings (default: the built-in defaults of SPEC §6;
+    /// `rig.example.toml` documents every key).
+    #[arg(long, value_name = "FILE", requires = "port")]
+    pub rig: Option<PathBuf>,
     /// Loop rate, Hz.
     #[arg(long, default_value_t = 200.0)]
     pub rate: f64,
@@ -82,9 +91,9 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &ControllerArgs) -> CliResult {
             format!("--watchdog-ms {} is shorter than three cycles at {} Hz", args.watchdog_ms, args.rate);
         return Err(Failure::input(anyhow!(msg)));
     }
-    if args.port.is_some() || !args.sim {
+    if args.port.is_none() && !args.sim {
         return Err(Failure::input(anyhow!(
-            "only --sim is available in this build (the Maestro driver is not)"
+            "say which rig: --sim (the simulated rig) or --port DEVICE (the Maestro, e.g. /dev/ttyACM0)"
         )));
     }
     let mut safety = SafetyConfig::from_model(model);
@@ -97,13 +106,32 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &ControllerArgs) -> CliResult {
         record_periods: false,
     };
     options.ipc.config().map_err(Failure::input)?;
-    let mut rig = SimRig::new(model, SimOptions::default());
+    match &args.port {
+        Some(port) => {
+            let (mut rig, safety) = maestro::open(port, args, safety)?;
+            run_loop(cli, &mut rig, safety, &options, &format!("Maestro on {}", port.display()), args)
+        }
+        None => {
+            let mut rig = SimRig::new(model, SimOptions::default());
+            run_loop(cli, &mut rig, safety, &options, "simulated", args)
+        }
+    }
+}
+
+fn run_loop<R: Rig>(
+    cli: &Cli,
+    rig: &mut R,
+    safety: SafetyConfig,
+    options: &LoopOptions,
+    what: &str,
+    args: &ControllerArgs,
+) -> CliResult {
     eprintln!(
-        "controller: rig '{}' (simulated), {} Hz, watchdog {} ms",
+        "controller: rig '{}' ({what}), {} Hz, watchdog {} ms",
         options.ipc.rig, args.rate, args.watchdog_ms
     );
     let report =
-        controller_loop::run(&mut rig, safety, &options).map_err(|e| Failure { code: 1, error: e.into() })?;
+        controller_loop::run(rig, safety, options).map_err(|e| Failure { code: 1, error: e.into() })?;
     let final_mode = report.final_mode.map_or("?", |m| m.name());
     eprintln!("controller: stopped after {} cycles, brakes locked ({final_mode})", report.cycles);
     let json =

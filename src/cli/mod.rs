@@ -7,6 +7,7 @@ mod controller;
 mod execute;
 mod fk;
 mod ik;
+mod maestro;
 mod maneuver;
 mod model;
 mod output;

@@ -59,6 +59,10 @@ pub mod fault {
     pub const FOLLOWING: u32 = 1 << 6;
     /// The rig reported a length that is NaN, infinite or outside the stroke.
     pub const BAD_READING: u32 = 1 << 7;
+    /// The servo card reported an error (serial or protocol error: it may have sent its outputs home).
+    pub const CARD_ERROR: u32 = 1 << 8;
+    /// The link to the rig is gone (port closed, card silent); the controller stops after publishing it.
+    pub const RIG_LOST: u32 = 1 << 9;
 }
 
 /// Codes of `State::last_refusal`: why the latest refused command was refused.

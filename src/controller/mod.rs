@@ -14,7 +14,9 @@
 //!    reports engaged *and* `engage_time` has passed, only then release the legs of the old pair that are
 //!    not in the new one, and wait `release_time` (and the released report) before the actuators move.
 //! 3. **Brakes change only while the actuators stand still:** every target at its goal, every measured
-//!    length within `position_tolerance` of its target, for at least `settle_time`. While brakes are in
+//!    length within `position_tolerance` of its target and the rig not `settling` (a rig that cannot
+//!    measure, such as the servo card without feedback, says so until its travel time has passed), for at
+//!    least `settle_time`. While brakes are in
 //!    transition the targets do not change. The one exception is a fault (below): locking all brakes at
 //!    once is the safe reaction even if an actuator is still finishing its last step (≤ speed × one cycle).
 //! 4. **Watchdog.** In every mode where brakes may be released (RUNNING, HOLD, SWITCHING), more than
@@ -135,6 +137,20 @@ pub struct RigReading {
     pub engaged: [bool; LEGS],
     /// Platform pose `[x, y, z, roll, pitch, yaw]` where the rig knows it (the simulator).
     pub pose: Option<[f64; 6]>,
+    /// The rig knows an actuator may still be moving although `lengths` say it arrived (a servo card
+    /// without feedback waits out the travel time plus a margin): no brake may change yet.
+    pub settling: bool,
+    /// What a servo-card rig adds, for the state message only; the controller ignores it.
+    pub device: Option<DeviceReport>,
+}
+
+/// A servo card's own figures, passed through to the state message.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct DeviceReport {
+    /// The pulse the card reports sending to each actuator, quarter-µs (0: not driving).
+    pub pulses: [u16; LEGS],
+    /// The last non-empty error register the card reported while running (0: none).
+    pub errors: u16,
 }
 
 /// A snapshot for the state message.
@@ -417,7 +433,8 @@ impl Controller {
     }
 
     fn at_rest(&self, reading: &RigReading) -> bool {
-        self.goal == self.output.targets
+        !reading.settling
+            && self.goal == self.output.targets
             && (0..LEGS)
                 .all(|k| (reading.lengths[k] - self.output.targets[k]).abs() <= self.cfg.position_tolerance)
     }

@@ -83,7 +83,9 @@ impl ExecutorOptions {
             ipc,
             heartbeat_timeout: Duration::from_millis(100),
             connect_timeout: Duration::from_secs(3),
-            switch_timeout: Duration::from_secs(3),
+            // A servo card that did not know where its actuators were waits a full stroke (5 s on the
+            // prototype) before the first switch; the controller has its own brake time-outs.
+            switch_timeout: Duration::from_secs(15),
             arrival_timeout: Duration::from_secs(10),
             arrival_tolerance: 2e-4,
         }

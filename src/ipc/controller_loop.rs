@@ -76,6 +76,7 @@ pub fn decode(cmd: &Command) -> Incoming {
 /// The state message of one cycle.
 pub fn encode(status: &Status, reading: Option<&RigReading>, heartbeat: u64, now: Duration) -> State {
     let flag = |b: bool| u8::from(b);
+    let device = reading.and_then(|r| r.device);
     State {
         heartbeat,
         stamp_ns: now.as_nanos() as u64,
@@ -95,6 +96,9 @@ pub fn encode(status: &Status, reading: Option<&RigReading>, heartbeat: u64, now
         brakes_engaged: reading.map_or([0; 4], |r| r.engaged.map(flag)),
         pair: status.pair.map_or([0, 0], |p| p.one_based().map(|k| k as u8)),
         reserved: [0; 2],
+        card_pulses: device.map_or([0; 4], |d| d.pulses),
+        card_errors: device.map_or(0, |d| d.errors),
+        reserved2: [0; 6],
     }
 }
 
@@ -128,12 +132,18 @@ impl<R: Rig> Cycle<'_, R> {
         let now = self.now();
         let reading = self.rig.read(now);
         let out = self.controller.step(now, reading.as_ref().map_err(|e| e.fault_code()));
-        if let Err(e) = self.rig.apply(now, &out) {
-            self.controller.fault(e.fault_code() | super::payload::fault::RIG_APPLY);
-            self.rig.safe_stop();
-        }
+        let lost = match &reading {
+            Err(e) if e.is_fatal() => Some(e.clone()),
+            _ => self.rig.apply(now, &out).err().and_then(|e| {
+                self.controller.fault(e.fault_code() | super::payload::fault::RIG_APPLY);
+                self.rig.safe_stop();
+                e.is_fatal().then_some(e)
+            }),
+        };
         self.last_reading = reading.ok();
-        self.publish(now)
+        self.publish(now)?;
+        // A rig that is gone cannot be driven again: publish the FAULT, then stop (the caller locks up).
+        lost.map_or(Ok(()), |e| Err(IpcError::Rig { message: e.to_string() }))
     }
 
     fn publish(&mut self, now: Duration) -> Result<(), IpcError> {

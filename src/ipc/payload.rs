@@ -11,7 +11,7 @@ use iceoryx2::prelude::ZeroCopySend;
 /// Type name of [`Command`] on the wire; a client in another language must announce exactly this.
 pub const COMMAND_TYPE_NAME: &str = "rbrps::ipc::Command::v1";
 /// Type name of [`State`] on the wire.
-pub const STATE_TYPE_NAME: &str = "rbrps::ipc::State::v1";
+pub const STATE_TYPE_NAME: &str = "rbrps::ipc::State::v2";
 
 /// What a [`Command`] asks for (`Command::kind`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -70,10 +70,10 @@ impl Command {
     }
 }
 
-/// The controller's state, controller → everyone, on `rbrps/<rig>/state`, every cycle. 224 bytes,
+/// The controller's state, controller → everyone, on `rbrps/<rig>/state`, every cycle. 240 bytes,
 /// alignment 8.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("rbrps::ipc::State::v1")]
+#[type_name("rbrps::ipc::State::v2")]
 #[repr(C)]
 pub struct State {
     /// Incremented by one every controller cycle: a reader that sees it stop knows the controller is gone.
@@ -112,6 +112,12 @@ pub struct State {
     /// The locked pair, 1-based; 0,0 when not exactly one pair is locked (IDLE, FAULT, mid-switch).
     pub pair: [u8; 2],
     pub reserved: [u8; 2],
+    /// The pulse the servo card reports sending to each actuator (Get Position), quarter-µs; 0 when the
+    /// card is not driving it, or the rig has no card (the simulator). Not where the actuator is.
+    pub card_pulses: [u16; 4],
+    /// The last non-empty error register the card reported while running (Maestro bits); 0 = none.
+    pub card_errors: u16,
+    pub reserved2: [u8; 6],
 }
 
 impl Default for State {
@@ -135,6 +141,9 @@ impl Default for State {
             brakes_engaged: [1; 4],
             pair: [0, 0],
             reserved: [0; 2],
+            card_pulses: [0; 4],
+            card_errors: 0,
+            reserved2: [0; 6],
         }
     }
 }
@@ -166,12 +175,14 @@ mod tests {
         assert_eq!((size_of::<Command>(), align_of::<Command>()), (56, 8));
         assert_eq!(offset_of!(Command, kind), 48);
         assert_eq!(offset_of!(Command, pair), 52);
-        assert_eq!((size_of::<State>(), align_of::<State>()), (224, 8));
+        assert_eq!((size_of::<State>(), align_of::<State>()), (240, 8));
         assert_eq!(offset_of!(State, lengths), 56);
         assert_eq!(offset_of!(State, pose), 152);
         assert_eq!(offset_of!(State, mode), 200);
         assert_eq!(offset_of!(State, brakes_released), 212);
         assert_eq!(offset_of!(State, pair), 220);
+        assert_eq!(offset_of!(State, card_pulses), 224);
+        assert_eq!(offset_of!(State, card_errors), 232);
     }
 
     #[test]

@@ -24,6 +24,11 @@ pub enum RigError {
     Device { message: String },
     #[error("the rig did not answer within {timeout_ms} ms")]
     Timeout { timeout_ms: u64 },
+    #[error("the servo card reported errors: {errors}")]
+    Card { errors: String },
+    /// The link to the rig is gone (port closed, card silent): the controller locks up and stops.
+    #[error("lost the rig: {message}")]
+    Lost { message: String },
 }
 
 impl RigError {
@@ -33,7 +38,14 @@ impl RigError {
             Self::Tracking { .. } => fault::TRACKING,
             Self::Jammed { .. } => fault::JAMMED,
             Self::Device { .. } | Self::Timeout { .. } => fault::RIG_READ,
+            Self::Card { .. } => fault::CARD_ERROR,
+            Self::Lost { .. } => fault::RIG_LOST,
         }
+    }
+
+    /// Whether the controller must stop: nothing more can be sent to or heard from the rig.
+    pub fn is_fatal(&self) -> bool {
+        matches!(self, Self::Lost { .. })
     }
 }
 

@@ -130,7 +130,7 @@ impl Rig for SimRig {
             return Err(e);
         }
         let pose = self.options.track_pose.then(|| self.pose.to_array());
-        Ok(RigReading { lengths: self.lengths, engaged: self.engaged, pose })
+        Ok(RigReading { lengths: self.lengths, engaged: self.engaged, pose, settling: false, device: None })
     }
 
     fn apply(&mut self, now: Duration, out: &RigOutput) -> Result<(), RigError> {

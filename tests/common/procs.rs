@@ -1,6 +1,8 @@
 //! Child `rbrps` processes for the multi-process tests: killed (SIGKILL) and reaped when dropped, so a failing
 //! test leaves no process behind.
 
+use rbrps::ipc::State;
+use rbrps::ipc::services::ClientPorts;
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
@@ -80,6 +82,12 @@ impl Universe {
         Proc::spawn(&all)
     }
 
+    /// This test process as a watcher of the universe's state stream.
+    pub fn watcher(&self) -> Watcher {
+        let config = self.settings.config().unwrap();
+        Watcher { ports: ClientPorts::open(&config, &self.settings.rig, "watcher").unwrap() }
+    }
+
     /// This universe's files in `/dev/shm`.
     pub fn shm_files(&self) -> Vec<String> {
         let prefix = self.settings.prefix.clone().unwrap();
@@ -128,5 +136,41 @@ impl Drop for Universe {
         for f in self.shm_files() {
             let _ = std::fs::remove_file(format!("/dev/shm/{f}"));
         }
+    }
+}
+
+/// This process as a watcher of the state stream.
+pub struct Watcher {
+    pub ports: ClientPorts,
+}
+
+impl Watcher {
+    /// Every state that arrives within `timeout`, until `stop` says so; returns the states seen.
+    pub fn watch(&self, timeout: Duration, mut stop: impl FnMut(&State, Instant) -> bool) -> Vec<State> {
+        let since = Instant::now();
+        let mut seen = Vec::new();
+        while since.elapsed() < timeout {
+            self.ports.wait_state_event(Duration::from_millis(5)).unwrap();
+            while let Some(s) = self.ports.state.receive().unwrap() {
+                seen.push(*s);
+                if stop(&s, Instant::now()) {
+                    return seen;
+                }
+            }
+        }
+        panic!("condition not met within {timeout:?}; last state {:?}", seen.last());
+    }
+
+    pub fn wait_alive(&self) -> State {
+        let mut first = None;
+        let states = self.watch(Duration::from_secs(10), |s, _| {
+            let f = *first.get_or_insert(s.heartbeat);
+            s.heartbeat > f + 2
+        });
+        *states.last().unwrap()
+    }
+
+    pub fn wait_running(&self) -> State {
+        *self.watch(Duration::from_secs(10), |s, _| s.mode == 1 && s.released_count() == 2).last().unwrap()
     }
 }

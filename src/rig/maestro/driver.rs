@@ -50,6 +50,8 @@ pub enum MaestroError {
     Disconnected { command: &'static str, message: String },
     #[error("serial I/O error during {command}: {message}")]
     Io { command: &'static str, message: String },
+    #[error("the Maestro reported errors: {errors}")]
+    CardErrors { errors: MaestroErrors },
     #[error(transparent)]
     Protocol(#[from] ProtocolError),
     #[error(transparent)]

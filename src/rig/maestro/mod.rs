@@ -6,8 +6,10 @@
 
 pub mod driver;
 pub mod protocol;
+pub mod rig;
 pub mod rigfile;
 
 pub use driver::{ActuatorHold, Maestro, MaestroError, ShutdownReport, StartupReport};
 pub use protocol::{Command, MaestroErrors, Protocol, ProtocolError, Pulse};
+pub use rig::MaestroRig;
 pub use rigfile::{BrakeState, CalibrationError, RigFile, RigFileError, RigFileErrorKind};

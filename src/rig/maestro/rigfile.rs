@@ -549,11 +549,15 @@ impl RigFile {
     /// How long leg `leg` needs to travel from `from_m` to `to_m` and settle: the slower of the actuator's real
     /// speed and the card's ramp (Set Speed rounds down), plus the settle margin.
     pub fn travel_time(&self, leg: usize, from_m: f64, to_m: f64) -> Result<Duration, CalibrationError> {
-        let c = self.leg(leg)?;
-        let distance = (to_m - from_m).abs();
-        let ramp_speed = c.ramp_speed(c.speed_units(c.speed, leg)?);
-        let secs = distance / c.speed.min(ramp_speed);
+        let secs = (to_m - from_m).abs() / self.effective_speed(leg)?;
         Ok(Duration::from_secs_f64(secs) + self.motion.settle_margin)
+    }
+
+    /// The speed leg `leg` really moves at, m/s: the slower of the actuator's real speed and the card's ramp
+    /// (Set Speed rounds down). Anything that drives the leg faster leaves the actuator behind.
+    pub fn effective_speed(&self, leg: usize) -> Result<f64, CalibrationError> {
+        let c = self.leg(leg)?;
+        Ok(c.speed.min(c.ramp_speed(c.speed_units(c.speed, leg)?)))
     }
 
     /// The travel time over the whole stroke: the wait when where the actuator stands is not known.

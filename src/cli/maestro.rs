@@ -1,0 +1,99 @@
+//! `rbrps controller --port`: the rig file, the serial port and the card's start-up, turned into a
+//! [`MaestroRig`] and the safety limits that fit both the model and the calibration.
+
+use super::controller::ControllerArgs;
+use super::{CliResult, Failure};
+use anyhow::anyhow;
+use rbrps::controller::SafetyConfig;
+use rbrps::model::LEGS;
+use rbrps::rig::maestro::{ActuatorHold, Maestro, MaestroRig, RigFile, StartupReport};
+use std::path::Path;
+
+type SerialRig = MaestroRig<Box<dyn serialport::SerialPort>>;
+
+/// Loads the rig file, opens the port and starts the card: every failure here is exit 2 with its reason.
+pub fn open(
+    port: &Path,
+    args: &ControllerArgs,
+    safety: SafetyConfig,
+) -> Result<(SerialRig, SafetyConfig), Failure> {
+    let mut file = match &args.rig {
+        Some(path) => RigFile::load(path).map_err(Failure::input)?,
+        None => RigFile::default(),
+    };
+    if let Some(baud) = args.baud {
+        if baud == 0 {
+            return Err(Failure::input(anyhow!("--baud 0: give the serial port's baud rate, e.g. 115200")));
+        }
+        file.serial.baud = baud;
+    }
+    let safety = limits(&file, safety)?;
+    check_card_timeout(&file, args.rate)?;
+    let path = port
+        .to_str()
+        .ok_or_else(|| Failure::input(anyhow!("--port {}: not a UTF-8 path", port.display())))?;
+    let card = Maestro::open_rig(path, &file).map_err(Failure::input)?;
+    let (rig, report) = MaestroRig::start(card, file).map_err(|e| {
+        Failure::input(anyhow!("{e}; is {path} the Maestro's command port, in USB Dual Port mode?"))
+    })?;
+    describe(&report);
+    Ok((rig, safety))
+}
+
+/// The controller's limits inside both the model's and the calibration's: stroke intersected, the slowest
+/// of the model's, the actuator's and the card's ramp speed, the rig file's brake timings.
+fn limits(file: &RigFile, mut safety: SafetyConfig) -> Result<SafetyConfig, Failure> {
+    for k in 0..LEGS {
+        let cal = &file.legs[k];
+        let [lo, hi] = safety.stroke[k];
+        let (lo, hi) = (lo.max(cal.length_min), hi.min(cal.length_max));
+        if lo >= hi {
+            let msg = format!(
+                "leg {}: the rig file's calibration {:.4}..{:.4} m does not overlap the model's stroke {:.4}..{:.4} m",
+                k + 1,
+                cal.length_min,
+                cal.length_max,
+                safety.stroke[k][0],
+                safety.stroke[k][1]
+            );
+            return Err(Failure::input(anyhow!(msg)));
+        }
+        safety.stroke[k] = [lo, hi];
+        safety.speed[k] = safety.speed[k].min(file.effective_speed(k).map_err(Failure::input)?);
+    }
+    safety.engage_time = file.brakes.engage_time;
+    safety.release_time = file.brakes.release_time;
+    // A switch waits for engagement and release; the brake time-out must leave room for both.
+    safety.brake_timeout =
+        safety.brake_timeout.max(3 * file.brakes.engage_time.max(file.brakes.release_time));
+    Ok(safety)
+}
+
+/// The card sends its outputs home when it hears nothing for its serial timeout; the loop queries it every
+/// cycle, which must be well inside that time.
+fn check_card_timeout(file: &RigFile, rate_hz: f64) -> CliResult {
+    let Some(timeout) = file.serial.card_timeout else { return Ok(()) };
+    let period = 1.0 / rate_hz;
+    if 4.0 * period > timeout.as_secs_f64() {
+        let msg = format!(
+            "--rate {rate_hz} Hz talks to the card too rarely for its serial timeout of {} ms: raise the rate",
+            timeout.as_millis()
+        );
+        return Err(Failure::input(anyhow!(msg)));
+    }
+    Ok(())
+}
+
+fn describe(report: &StartupReport) {
+    eprintln!("controller: the Maestro answered; error register at start-up: {}", report.errors);
+    for (k, hold) in report.actuators.iter().enumerate() {
+        let fb = report.feedback[k].map_or(String::new(), |l| format!(", feedback {l:.4} m"));
+        match hold {
+            ActuatorHold::Held(p) => eprintln!("controller: leg {} held at {:.1} µs{fb}", k + 1, p.micros()),
+            ActuatorHold::Off => eprintln!(
+                "controller: leg {} not driven by the card (position unknown{fb}): its first move waits a full stroke",
+                k + 1
+            ),
+        }
+    }
+}
