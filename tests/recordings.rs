@@ -2,6 +2,9 @@
 //! this Rerun cannot decode fails here. Each test runs the `rbrps` binary with `--record` into a temporary
 //! directory and checks the entity paths, the archetypes logged on them, and the timelines.
 
+mod common;
+
+use common::procs::Universe;
 use rerun::dataframe::{ChunkStoreConfig, QueryEngine, QueryExpression, StorageEngine, TimelineName};
 use rerun::external::re_chunk_store::ChunkStore;
 use std::collections::{BTreeMap, BTreeSet};
@@ -263,4 +266,45 @@ fn a_plan_that_cannot_be_driven_is_an_error_not_a_recording() {
     plan.steps.retain(|s| matches!(s, rbrps::plan::Step::Drive { .. }));
     let err = rbrps::viz::simulate(&model, &plan).unwrap_err();
     assert!(err.to_string().contains("before any lock"), "{err}");
+}
+
+#[test]
+fn an_execution_recording_has_planned_and_measured_lengths_brakes_mode_faults_and_the_robot() {
+    let dir = tempfile::tempdir().unwrap();
+    let (plan, rrd) = (dir.path().join("plan.json"), dir.path().join("run.rrd"));
+    let to = "0.012,-0.008,0.301,0.01,-0.01,0.02";
+    let out = rbrps(&["plan", "--samples", "30", "--to", to, "--out", plan.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let u = Universe::new("recexec");
+    let controller = u.spawn(&["controller", "--sim"]);
+    u.watcher().wait_alive();
+    let run = u.spawn(&["execute", plan.to_str().unwrap(), "--record", rrd.to_str().unwrap(), "--json"]);
+    let (status, out, err) = run.wait(std::time::Duration::from_secs(60));
+    assert!(status.success(), "{out} {err}");
+    let json: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(json["recording"], rrd.to_str().unwrap());
+    let duration = json["duration_s"].as_f64().unwrap();
+    controller.sigterm();
+    assert!(controller.wait(std::time::Duration::from_secs(5)).0.success());
+    u.finish();
+
+    let (engine, blueprint) = load(&rrd);
+    assert!(blueprint, "the execution layout travels with the recording");
+    let map = archetypes(&engine);
+    for k in 1..=4 {
+        assert_has(&map, &format!("/execution/length/leg{k}/planned"), "Scalars");
+        assert_has(&map, &format!("/execution/length/leg{k}/measured"), "Scalars");
+        assert_has(&map, &format!("/execution/brake/leg{k}"), "Scalars");
+    }
+    assert_has(&map, "/execution/mode", "Scalars");
+    assert_has(&map, "/execution/log", "TextLog");
+    assert_has(&map, "/robot/legs", "Capsules3D");
+    assert_has(&map, "/robot/platform", "Transform3D");
+    // One row per controller state (200 Hz) for the series, the robot at about 25 Hz, on the `time` line.
+    let series = rows(&engine, "time", "/execution/length/leg1/measured") as f64;
+    assert!(series > 100.0 * duration && series < 260.0 * duration, "{series} rows in {duration} s");
+    let robot = rows(&engine, "time", "/robot/legs") as f64;
+    assert!(robot > 10.0 * duration && robot < 40.0 * duration, "{robot} robot rows in {duration} s");
+    // Mode changes: SWITCHING, RUNNING, SWITCHING, RUNNING at least, and the closing line.
+    assert!(rows(&engine, "time", "/execution/log") >= 5);
 }

@@ -6,6 +6,7 @@
 
 use super::controller::LinkArgs;
 use super::output::{emit, list};
+use super::record::{RecordArgs, Recorder};
 use super::{Cli, CliResult, Failure};
 use anyhow::{Context, anyhow};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -13,10 +14,12 @@ use rbrps::executor::{
     ExecutionReport, Executor, ExecutorError, ExecutorOptions, Progress, pose_by_fk, trajectory_from_plan,
 };
 use rbrps::ipc::State;
+use rbrps::ipc::payload::Mode;
 use rbrps::ipc::payload::fault;
-use rbrps::kinematics::Pose;
+use rbrps::kinematics::{LockedPair, Pose};
 use rbrps::model::RobotModel;
 use rbrps::plan::{Plan, Step};
+use rbrps::viz::{LiveLog, Observation, execution_blueprint};
 use serde::Serialize;
 use std::path::Path;
 use std::path::PathBuf;
@@ -38,6 +41,9 @@ pub struct ExecuteArgs {
     pub connect_ms: u64,
     #[command(flatten)]
     pub link: LinkArgs,
+    /// Log the run live to Rerun: planned and measured lengths, brakes, mode, faults, the robot.
+    #[command(flatten)]
+    pub recording: RecordArgs,
 }
 
 #[derive(Serialize, Default)]
@@ -59,6 +65,8 @@ struct ExecuteJson {
     ramped: Option<u64>,
     faults: Vec<&'static str>,
     error: Option<String>,
+    /// Where the recording was written (with `--record`).
+    recording: Option<String>,
 }
 
 pub fn run(cli: &Cli, model: &RobotModel, args: &ExecuteArgs) -> CliResult {
@@ -70,18 +78,32 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &ExecuteArgs) -> CliResult {
     let mut options = ExecutorOptions::new(settings);
     options.heartbeat_timeout = Duration::from_millis(args.heartbeat_ms.max(1));
     options.connect_timeout = Duration::from_millis(args.connect_ms);
+    args.recording.check()?;
     let mut exec = connect(options)?;
     check_at_start(exec.state(), &plan)?;
+    let mut live = Live::open(&args.recording, model, &plan)?;
     let bar = progress_bar(&plan);
     let mut done = 0;
     let since = Instant::now();
-    let outcome = exec.run(&trajectory, &mut |p| observe(&bar, &plan, p, &mut done));
+    let outcome = exec.run(&trajectory, &mut |p| {
+        observe(&bar, &plan, p, &mut done);
+        if let Some(l) = live.as_mut() {
+            l.observe(since, p);
+        }
+    });
     bar.finish_and_clear();
     let mut json = ExecuteJson {
         steps: plan.steps.len(),
         duration_s: since.elapsed().as_secs_f64(),
         ..Default::default()
     };
+    if let Some(l) = live {
+        let (text, ok) = match &outcome {
+            Ok(_) => ("plan completed".to_string(), true),
+            Err(e) => (format!("stopped after {done} of {} steps: {e}", plan.steps.len()), false),
+        };
+        json.recording = l.finish(since, &text, ok)?;
+    }
     match outcome {
         Ok(report) => {
             finished(model, &plan, &report, &mut json);
@@ -197,6 +219,8 @@ fn fault_names(bits: u32) -> Vec<&'static str> {
         (fault::BRAKE_TIMEOUT, "brake time-out"),
         (fault::FOLLOWING, "following"),
         (fault::BAD_READING, "bad reading"),
+        (fault::CARD_ERROR, "servo card error"),
+        (fault::RIG_LOST, "rig lost"),
     ]
     .into_iter()
     .filter(|(bit, _)| bits & bit != 0)
@@ -217,4 +241,53 @@ fn text(j: &ExecuteJson) -> String {
         j.duration_s,
         j.max_length_error_m.unwrap_or(f64::NAN) * 1e3
     )
+}
+
+/// The live Rerun log of the run (`--record`, `--spawn`, `--connect`). A logging failure is reported once
+/// and never stops the run: the rig matters more than the recording.
+struct Live {
+    recorder: Recorder,
+    log: LiveLog,
+    failed: bool,
+}
+
+impl Live {
+    fn open(args: &RecordArgs, model: &RobotModel, plan: &Plan) -> Result<Option<Self>, Failure> {
+        let Some(recorder) = args.open("rbrps execute", execution_blueprint())? else { return Ok(None) };
+        let log = LiveLog::start(&recorder.rec, model, Pose::from_array(plan.start.pose))
+            .map_err(|e| Failure::task(anyhow!("cannot start the recording: {e}")))?;
+        Ok(Some(Self { recorder, log, failed: false }))
+    }
+
+    fn observe(&mut self, since: Instant, p: &Progress) {
+        if self.failed {
+            return;
+        }
+        let obs = observation(since.elapsed().as_secs_f64(), p);
+        if let Err(e) = self.log.observe(&self.recorder.rec, &obs) {
+            eprintln!("execute: the recording stopped ({e}); the plan goes on");
+            self.failed = true;
+        }
+    }
+
+    fn finish(self, since: Instant, text: &str, ok: bool) -> Result<Option<String>, Failure> {
+        let _ = self.log.finish(&self.recorder.rec, since.elapsed().as_secs_f64(), text, ok);
+        Ok(self.recorder.finish()?.map(|p| p.display().to_string()))
+    }
+}
+
+/// The controller's state as the live log sees it.
+fn observation(t_s: f64, p: &Progress) -> Observation {
+    let s = &p.state;
+    let [i, j] = s.pair.map(usize::from);
+    Observation {
+        t_s,
+        planned: p.planned,
+        measured: s.lengths,
+        released: s.brakes_released.map(|b| b != 0),
+        pair: LockedPair::new(i.wrapping_sub(1), j.wrapping_sub(1)),
+        mode: (s.mode, Mode::from_code(s.mode).map_or("?", Mode::name)),
+        faults: (s.faults, fault_names(s.faults)),
+        pose: s.pose.iter().all(|v| v.is_finite()).then(|| Pose::from_array(s.pose)),
+    }
 }

@@ -66,6 +66,29 @@ pub fn plan_blueprint() -> Layout {
     Layout { blueprint, eyes: vec![(robot_path, eye(ROBOT_EYE.0, ROBOT_EYE.1))] }
 }
 
+/// A plan running on a rig: the robot at the measured state, planned vs measured lengths, brakes, mode and
+/// the event log.
+pub fn execution_blueprint() -> Layout {
+    let (robot, robot_path) = placed(robot_view("the rig at its measured state (legs red while locked)"));
+    let series =
+        |name: &str, origin: &str| -> ContainerLike { TimeSeriesView::new(name).with_origin(origin).into() };
+    let left = Vertical::new([
+        robot,
+        TextLogView::new("mode changes and faults").with_origin("/execution/log").into(),
+    ])
+    .with_row_shares([3.0, 1.0]);
+    let right = Vertical::new([
+        series("leg lengths (m): planned (wide, faded) and measured", "/execution/length"),
+        series("brakes: one band per leg, high = released", "/execution/brake"),
+        series("controller mode", "/execution/mode"),
+    ])
+    .with_row_shares([3.0, 1.5, 1.0]);
+    let blueprint =
+        tidy(Blueprint::new(Horizontal::new([left.into(), right.into()]).with_column_shares([1.0, 1.0])))
+            .with_time_panel(TimePanel::new().with_timeline(super::TIME).with_state(PanelState::Collapsed));
+    Layout { blueprint, eyes: vec![(robot_path, eye(ROBOT_EYE.0, ROBOT_EYE.1))] }
+}
+
 /// A roadmap: the 3-D view and the graph.
 pub fn roadmap_blueprint() -> Layout {
     let (robot, robot_path) = placed(robot_view("robot at home"));

@@ -10,20 +10,23 @@
 //! Entity paths: `robot/base`, `robot/platform` (a `Transform3D` animated on the timelines; its children are
 //! drawn in the platform frame), `robot/legs` (capsules from `A_i` to `P_i`), `plan/*` (start, goal, via
 //! poses, the path of the platform centre, the text log), `series/{length,phi,singularity}/*`,
-//! `roadmap/*` (3-D), `graph/*` (the graph view), `singularity/pair_ij/*` (heatmaps).
+//! `roadmap/*` (3-D), `graph/*` (the graph view), `singularity/pair_ij/*` (heatmaps), `execution/*` (a plan
+//! running on a rig, logged live by the executor: [`LiveLog`]).
 //! Timelines: `time` (seconds, from the drives' durations) and `step` (0 = start, then one per plan step);
 //! `slice` for a sweep of heatmaps.
 
 mod blueprint;
 mod colors;
 mod heatmap;
+mod live;
 mod roadmap;
 mod robot;
 mod series;
 mod trajectory;
 
-pub use blueprint::{Layout, plan_blueprint, roadmap_blueprint, singularity_blueprint};
+pub use blueprint::{Layout, execution_blueprint, plan_blueprint, roadmap_blueprint, singularity_blueprint};
 pub use heatmap::{GridSpec, SLICE, SingularityMap, log_singularity_maps, singularity_maps};
+pub use live::{LiveLog, Observation, ROBOT_RATE_HZ};
 pub use roadmap::{GRAPH_SCALE, log_roadmap};
 pub use robot::{log_plan, log_pose, log_robot};
 pub use trajectory::{SAMPLES_PER_DRIVE, Sample, StepEvent, Trajectory, simulate};

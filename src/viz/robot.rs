@@ -72,6 +72,11 @@ pub fn log_pose(rec: &RecordingStream, model: &RobotModel, pose: &Pose) -> Resul
     log_states(rec, model, &[sample], [TimeColumn::new_sequence(STEP, [0])])
 }
 
+/// The robot at one sample, at the stream's current time (the live log of an execution).
+pub(crate) fn log_sample(rec: &RecordingStream, model: &RobotModel, s: &Sample) -> Result<(), VizError> {
+    log_states(rec, model, std::slice::from_ref(s), [TimeColumn::new_duration_secs(TIME, [s.time])])
+}
+
 /// Logs the played-back plan: animation, markers, series, text log.
 pub fn log_plan(rec: &RecordingStream, model: &RobotModel, traj: &Trajectory) -> Result<(), VizError> {
     let times: Vec<f64> = traj.samples.iter().map(|s| s.time).collect();

@@ -8,7 +8,13 @@ use crate::maneuver::PathOptions;
 use crate::model::LEGS;
 use rerun::{Color, RecordingStream, Scalars, SeriesLines, TimeColumn};
 
-fn style(rec: &RecordingStream, path: &str, name: &str, color: Color, width: f32) -> Result<(), VizError> {
+pub(crate) fn style(
+    rec: &RecordingStream,
+    path: &str,
+    name: &str,
+    color: Color,
+    width: f32,
+) -> Result<(), VizError> {
     rec.log_static(path, &SeriesLines::new().with_colors([color]).with_names([name]).with_widths([width]))?;
     Ok(())
 }

@@ -73,6 +73,11 @@ fn state(model: &RobotModel, time: f64, step: usize, pose: &Pose, locked: Option
     }
 }
 
+/// The robot at `pose` at `time`, with `locked` holding (the live log of an execution).
+pub(crate) fn sample_at(model: &RobotModel, time: f64, pose: &Pose, locked: Option<LockedPair>) -> Sample {
+    state(model, time, 0, pose, locked)
+}
+
 /// The robot at `pose`, brakes released, at time 0.
 pub fn at_rest(model: &RobotModel, pose: &Pose) -> Sample {
     state(model, 0.0, 0, pose, None)

@@ -1,0 +1,142 @@
+//! The rig while a plan runs (`rbrps execute --record`): what the executor observed, logged as it arrives on
+//! the `time` timeline (seconds since the execution started) — planned and measured leg lengths side by side,
+//! the brake outputs, the controller's mode, every mode change and fault as a text log, and the robot drawn
+//! at the measured state.
+//!
+//! It knows the model, the kinematics and an [`Observation`]; not iceoryx2, the controller or the executor
+//! (the caller turns the controller's state into an observation). Where the rig reports no pose (the servo
+//! card) the pose is tracked by forward kinematics of the locked pair from the previous one, as the
+//! simulator does. The robot is drawn at most [`ROBOT_RATE_HZ`] times a second; the series at every call.
+//!
+//! Entity paths: `execution/length/leg{k}/{planned,measured}`, `execution/brake/leg{k}` (leg k's band: k−1 locked, k−0.2 released),
+//! `execution/mode` (the mode code), `execution/log`, and the robot's `robot/*` (shared with plan recordings).
+
+use super::robot::log_sample;
+use super::series::style;
+use super::trajectory::{Sample, sample_at};
+use super::{TIME, VizError, colors};
+use crate::kinematics::{Closure, LockedPair, NewtonOptions, Pose, leg_states};
+use crate::model::{LEGS, RobotModel};
+use rerun::{RecordingStream, Scalars, TextLog, TextLogLevel};
+
+/// Robot drawings per second of execution.
+pub const ROBOT_RATE_HZ: f64 = 25.0;
+
+/// What the executor saw at one instant.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Observation {
+    /// Seconds since the execution started.
+    pub t_s: f64,
+    /// The lengths the executor asked for, metres.
+    pub planned: [f64; LEGS],
+    /// The lengths the rig measured, metres.
+    pub measured: [f64; LEGS],
+    /// `true` = the controller energises the brake (joint free).
+    pub released: [bool; LEGS],
+    /// The locked pair, when exactly one is locked.
+    pub pair: Option<LockedPair>,
+    /// The controller's mode: its code and name.
+    pub mode: (u32, &'static str),
+    /// The latched fault bits and the names of those set.
+    pub faults: (u32, Vec<&'static str>),
+    /// The platform pose where the rig knows it (the simulator).
+    pub pose: Option<Pose>,
+}
+
+/// The live log of one execution.
+#[derive(Debug, Clone)]
+pub struct LiveLog {
+    model: RobotModel,
+    pose: Pose,
+    mode: Option<u32>,
+    faults: u32,
+    robot_at: Option<f64>,
+}
+
+impl LiveLog {
+    /// Logs the static parts (the robot's base and platform, the series' styles) and starts at `start`, the
+    /// plan's start pose.
+    pub fn start(rec: &RecordingStream, model: &RobotModel, start: Pose) -> Result<Self, VizError> {
+        super::log_robot(rec, model)?;
+        for k in 0..LEGS {
+            let leg = format!("leg{}", k + 1);
+            let faded = colors::with_alpha(colors::LEGS[k], 110);
+            style(rec, &format!("execution/length/{leg}/planned"), &format!("{leg} planned"), faded, 4.0)?;
+            style(
+                rec,
+                &format!("execution/length/{leg}/measured"),
+                &format!("{leg} measured"),
+                colors::LEGS[k],
+                1.5,
+            )?;
+            style(rec, &format!("execution/brake/{leg}"), &format!("{leg} released"), colors::LEGS[k], 2.0)?;
+        }
+        style(
+            rec,
+            "execution/mode",
+            "mode (0 IDLE 1 RUNNING 2 SWITCHING 3 HOLD 4 FAULT)",
+            colors::ROUTE,
+            2.0,
+        )?;
+        Ok(Self { model: model.clone(), pose: start, mode: None, faults: 0, robot_at: None })
+    }
+
+    /// Logs one observation.
+    pub fn observe(&mut self, rec: &RecordingStream, obs: &Observation) -> Result<(), VizError> {
+        rec.set_duration_secs(TIME, obs.t_s);
+        for k in 0..LEGS {
+            let leg = format!("leg{}", k + 1);
+            rec.log(format!("execution/length/{leg}/planned"), &Scalars::single(obs.planned[k]))?;
+            rec.log(format!("execution/length/{leg}/measured"), &Scalars::single(obs.measured[k]))?;
+            // Each leg in its own band (leg k between k-1 and k-0.2) so that the four never hide each other.
+            let band = k as f64 + if obs.released[k] { 0.8 } else { 0.0 };
+            rec.log(format!("execution/brake/{leg}"), &Scalars::single(band))?;
+        }
+        rec.log("execution/mode", &Scalars::single(f64::from(obs.mode.0)))?;
+        self.log_events(rec, obs)?;
+        self.track(obs);
+        if self.robot_at.is_none_or(|t| obs.t_s - t >= 1.0 / ROBOT_RATE_HZ) {
+            self.robot_at = Some(obs.t_s);
+            let sample: Sample = sample_at(&self.model, obs.t_s, &self.pose, obs.pair);
+            log_sample(rec, &self.model, &sample)?;
+        }
+        Ok(())
+    }
+
+    /// A closing line in the text log (completed, or why not).
+    pub fn finish(&self, rec: &RecordingStream, t_s: f64, text: &str, ok: bool) -> Result<(), VizError> {
+        rec.set_duration_secs(TIME, t_s);
+        let level = if ok { TextLogLevel::INFO } else { TextLogLevel::ERROR };
+        rec.log("execution/log", &TextLog::new(text).with_level(level))?;
+        Ok(())
+    }
+
+    fn log_events(&mut self, rec: &RecordingStream, obs: &Observation) -> Result<(), VizError> {
+        if self.mode != Some(obs.mode.0) {
+            self.mode = Some(obs.mode.0);
+            let pair = obs.pair.map_or(String::new(), |p| format!(", legs {p} locked"));
+            rec.log("execution/log", &TextLog::new(format!("mode {}{pair}", obs.mode.1)))?;
+        }
+        let new = obs.faults.0 & !self.faults;
+        self.faults = obs.faults.0;
+        if new != 0 {
+            let text = format!("FAULT {:#x}: {}", obs.faults.0, obs.faults.1.join(", "));
+            rec.log("execution/log", &TextLog::new(text).with_level(TextLogLevel::ERROR))?;
+        }
+        Ok(())
+    }
+
+    /// The pose at the measured lengths: the rig's if it has one, else tracked from the previous pose.
+    fn track(&mut self, obs: &Observation) {
+        if let Some(p) = obs.pose {
+            self.pose = p;
+            return;
+        }
+        let (Some(pair), true) = (obs.pair, obs.measured.iter().all(|l| l.is_finite())) else { return };
+        let legs = leg_states(&self.model, &self.pose);
+        let closure = Closure { pair, phi: pair.locked().map(|k| legs[k].phi), lengths: obs.measured };
+        if let Ok(s) = closure.solve_near(&self.model, &self.pose, &NewtonOptions::default()) {
+            self.pose = s.pose;
+        }
+    }
+}
