@@ -111,7 +111,11 @@ pub fn reachable_pose(model: &RobotModel, option: &str, text: &str) -> Result<Po
     let pose = Pose::from_array(parse_pose(option, text).map_err(Failure::input)?);
     let ik = inverse_position(model, &pose);
     if let Some(v) = ik.violations.first() {
-        return Err(Failure::input(anyhow!("{option}: the pose is out of reach ({v})")));
+        return Err(Failure::input(anyhow!(
+            "{option}: the pose is out of reach ({v}); choose one within the joint ranges (`rbrps ik --pose \
+             {}` lists every limit it breaks, `rbrps check` the reachable share around home)",
+            text.trim()
+        )));
     }
     Ok(pose)
 }

@@ -3,6 +3,7 @@
 //! one-line message on standard error.
 
 mod args;
+mod check;
 mod controller;
 mod execute;
 mod fk;
@@ -17,7 +18,8 @@ mod singularity;
 mod singularity_map;
 
 use clap::{Parser, Subcommand};
-use std::path::PathBuf;
+use rbrps::model::{ModelErrorKind, RobotModel};
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 pub use args::{parse_pose, parse_values};
@@ -40,6 +42,9 @@ pub struct Cli {
 pub enum Command {
     /// Show the robot model: anchors, axes, stroke, joint ranges, home pose.
     Model,
+    /// Check an edited URDF: loop closure, singularity margins and assembly modes at home, share of usable
+    /// samples, warnings.
+    Check(check::CheckArgs),
     /// Inverse kinematics: leg lengths, phi, theta and tip points for a platform pose.
     Ik(ik::IkArgs),
     /// Forward kinematics: the platform poses for four lengths with a locked pair (every assembly mode).
@@ -84,7 +89,14 @@ pub type CliResult = Result<(), Failure>;
 
 /// Parses the command line and runs it.
 pub fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) if !e.use_stderr() => e.exit(),
+        Err(e) => {
+            eprintln!("error: {}", args::clap_one_line(&e, <Cli as clap::CommandFactory>::command()));
+            return ExitCode::from(2);
+        }
+    };
     match run(&cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(f) => {
@@ -96,8 +108,12 @@ pub fn main() -> ExitCode {
 }
 
 fn run(cli: &Cli) -> CliResult {
-    let model = load_model(cli)?;
+    if let Command::Check(args) = &cli.command {
+        return check::run(cli, args);
+    }
+    let model = load_model(cli.urdf.as_deref())?;
     match &cli.command {
+        Command::Check(_) => unreachable!("handled above: check names its own file"),
         Command::Model => model::run(cli, &model),
         Command::Ik(args) => ik::run(cli, &model, args),
         Command::Fk(args) => fk::run(cli, &model, args),
@@ -112,10 +128,21 @@ fn run(cli: &Cli) -> CliResult {
     }
 }
 
-/// The model named by `--urdf`, or the built-in one.
-pub fn load_model(cli: &Cli) -> Result<rbrps::model::RobotModel, Failure> {
-    match &cli.urdf {
-        None => Ok(rbrps::model::RobotModel::builtin()),
-        Some(path) => rbrps::model::RobotModel::from_urdf_file(path).map_err(Failure::input),
-    }
+/// The model in the URDF file `path` (`--urdf`), or the built-in one. A model that cannot be used is bad
+/// input; the message says what is wrong (the library's) and what to do (here).
+pub fn load_model(path: Option<&Path>) -> Result<RobotModel, Failure> {
+    RobotModel::from_urdf_file_or_builtin(path).map_err(|e| {
+        let hint = match e.kind {
+            ModelErrorKind::Io(_) => {
+                "give the path of a URDF file (start from a copy of urdf/4rbrps.urdf), or leave --urdf out \
+                 for the built-in robot"
+            }
+            ModelErrorKind::LoopNotClosed(_) => {
+                "change the stroke or joint limits of the legs named, their anchors, or the home pose (the \
+                 origin of the platform's floating joint) until `rbrps check FILE` accepts the file"
+            }
+            _ => "the README's 'URDF conventions' lists what rbrps reads from the file",
+        };
+        Failure::input(anyhow::anyhow!("{e}; {hint}"))
+    })
 }

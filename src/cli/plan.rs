@@ -1,33 +1,35 @@
 //! `rbrps plan --from P --to P`: query a roadmap (built on the spot when none is given) and write the plan.
 
+use super::args::check_output;
 use super::maneuver::{ManeuverArgs, reachable_pose};
 use super::output::{emit, list};
 use super::record::RecordArgs;
-use super::roadmap::build_with_progress;
+use super::roadmap::{build_with_progress, check_samples};
 use super::{Cli, CliResult, Failure};
 use anyhow::{Context, anyhow};
-use rbrps::kinematics::LockedPair;
+use rbrps::kinematics::{LockedPair, Pose};
 use rbrps::model::RobotModel;
 use rbrps::plan::{Plan, Step};
-use rbrps::roadmap::{BuildOptions, QueryError, QueryOptions, Roadmap, Route, from_json, query};
+use rbrps::roadmap::{
+    BuildOptions, QueryError, QueryOptions, Roadmap, RoadmapFileError, Route, from_json, query,
+};
 use rbrps::viz::{self, GridSpec};
 use serde::Serialize;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
-/// The default start pose of `rbrps plan`: home, where a fresh controller starts.
-pub const DEFAULT_FROM: &str = "0,0,0.3,0,0,0";
-/// The default goal pose.
-pub const DEFAULT_TO: &str = "0.03,0.025,0.302,-0.02,0.03,0.04";
+/// The default goal of `rbrps plan`, as an offset from the model's home pose (the default start, where a
+/// fresh controller starts): `0.03,0.025,0.302,-0.02,0.03,0.04` for the built-in robot.
+pub const DEFAULT_TO_OFFSET: [f64; 6] = [0.03, 0.025, 0.002, -0.02, 0.03, 0.04];
 
 #[derive(Debug, clap::Args)]
 pub struct PlanArgs {
-    /// Start pose x,y,z,roll,pitch,yaw.
-    #[arg(long, value_name = "P", allow_hyphen_values = true, default_value = DEFAULT_FROM)]
-    pub from: String,
-    /// Goal pose x,y,z,roll,pitch,yaw.
-    #[arg(long, value_name = "P", allow_hyphen_values = true, default_value = DEFAULT_TO)]
-    pub to: String,
+    /// Start pose x,y,z,roll,pitch,yaw [default: the model's home pose].
+    #[arg(long, value_name = "P", allow_hyphen_values = true)]
+    pub from: Option<String>,
+    /// Goal pose x,y,z,roll,pitch,yaw [default: home + 0.03,0.025,0.002,-0.02,0.03,0.04].
+    #[arg(long, value_name = "P", allow_hyphen_values = true)]
+    pub to: Option<String>,
     /// A roadmap written by `rbrps roadmap build --out`; without it the paper-scale roadmap is built first.
     #[arg(long, value_name = "FILE")]
     pub roadmap: Option<PathBuf>,
@@ -72,14 +74,38 @@ pub fn load_roadmap(model: &RobotModel, path: &Path) -> Result<Roadmap, Failure>
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("{}: cannot read the roadmap", path.display()))
         .map_err(Failure::input)?;
-    from_json(&text, &model.hash()).map_err(|e| Failure::input(anyhow!("{}: {e}", path.display())))
+    from_json(&text, &model.hash()).map_err(|e| {
+        let hint = match e {
+            RoadmapFileError::OtherModel { .. } => {
+                "`rbrps roadmap build --urdf FILE --out ROADMAP` builds one for the robot in FILE; or give \
+                 the --urdf it was built with"
+            }
+            _ => {
+                "give a file written by `rbrps roadmap build --out FILE`, or leave --roadmap out to build one"
+            }
+        };
+        Failure::input(anyhow!("{}: {e}; {hint}", path.display()))
+    })
+}
+
+/// `--from` and `--to`, or their defaults around the model's home.
+fn poses(model: &RobotModel, args: &PlanArgs) -> Result<(Pose, Pose), Failure> {
+    let home = model.home.to_array();
+    let default_to = std::array::from_fn::<f64, 6, _>(|k| home[k] + DEFAULT_TO_OFFSET[k]);
+    let text = |p: [f64; 6]| p.map(|v| v.to_string()).join(",");
+    let from = reachable_pose(model, "--from", args.from.as_deref().unwrap_or(&text(home)))?;
+    let to = reachable_pose(model, "--to", args.to.as_deref().unwrap_or(&text(default_to)))?;
+    Ok((from, to))
 }
 
 pub fn run(cli: &Cli, model: &RobotModel, args: &PlanArgs) -> CliResult {
-    let from = reachable_pose(model, "--from", &args.from)?;
-    let to = reachable_pose(model, "--to", &args.to)?;
+    let (from, to) = poses(model, args)?;
     let maneuver = args.maneuver.options()?;
     args.recording.check()?;
+    check_output("--out", &args.out)?;
+    if args.roadmap.is_none() {
+        check_samples(args.samples)?;
+    }
     let roadmap = match &args.roadmap {
         Some(path) => load_roadmap(model, path)?,
         None => {

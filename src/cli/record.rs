@@ -4,6 +4,7 @@
 //! The stream is opened only after the planning is done, so the planner never waits on a viewer.
 
 use super::Failure;
+use super::args::{check_output, parent};
 use anyhow::{Context, anyhow};
 use rbrps::viz::Layout;
 use rerun::RecordingStream;
@@ -37,17 +38,7 @@ impl RecordArgs {
     /// Checks the options before any work is done: the file's directory exists, the URL parses.
     pub fn check(&self) -> Result<(), Failure> {
         if let Some(path) = &self.record {
-            let dir = parent(path);
-            if !dir.is_dir() {
-                return Err(Failure::input(anyhow!(
-                    "--record {}: the directory {} does not exist",
-                    path.display(),
-                    dir.display()
-                )));
-            }
-            if path.file_name().is_none() {
-                return Err(Failure::input(anyhow!("--record {}: names no file", path.display())));
-            }
+            check_output("--record", path)?;
         }
         if let Some(url) = &self.connect {
             url.parse::<rerun::external::re_uri::ProxyUri>()
@@ -98,13 +89,6 @@ impl RecordArgs {
 fn grpc(url: &str) -> Result<Box<dyn LogSink>, Failure> {
     let uri = url.parse().map_err(|e| Failure::input(anyhow!("--connect {url}: {e}")))?;
     Ok(Box::new(GrpcSink::new(uri)))
-}
-
-fn parent(path: &Path) -> &Path {
-    match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    }
 }
 
 fn temp_path(path: &Path) -> PathBuf {

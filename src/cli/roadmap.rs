@@ -1,5 +1,6 @@
 //! `rbrps roadmap build`: Algorithm 2 with Table II at the end.
 
+use super::args::check_output;
 use super::maneuver::ManeuverArgs;
 use super::output::emit;
 use super::record::RecordArgs;
@@ -45,9 +46,7 @@ pub struct BuildArgs {
 impl BuildArgs {
     pub fn options(&self, model: &RobotModel) -> Result<BuildOptions, Failure> {
         let neighbours = parse_neighbours(&self.neighbours)?;
-        if self.samples < 2 {
-            return Err(Failure::input(anyhow!("--samples: {} is too few (at least 2)", self.samples)));
-        }
+        check_samples(self.samples)?;
         Ok(BuildOptions {
             samples: self.samples,
             seed: self.seed,
@@ -57,6 +56,14 @@ impl BuildArgs {
             ..BuildOptions::paper(model)
         })
     }
+}
+
+/// A roadmap needs two samples to connect.
+pub fn check_samples(samples: usize) -> Result<(), Failure> {
+    if samples < 2 {
+        return Err(Failure::input(anyhow!("--samples: {samples} is too few (at least 2)")));
+    }
+    Ok(())
 }
 
 fn parse_neighbours(text: &str) -> Result<Neighbours, Failure> {
@@ -129,6 +136,9 @@ pub fn run(cli: &Cli, model: &RobotModel, cmd: &RoadmapCmd) -> CliResult {
     let RoadmapCmd::Build(args) = cmd;
     let opts = args.options(model)?;
     args.recording.check()?;
+    if let Some(out) = &args.out {
+        check_output("--out", out)?;
+    }
     let started = std::time::Instant::now();
     let roadmap = build_with_progress(model, &opts)?;
     let elapsed = started.elapsed().as_secs_f64();

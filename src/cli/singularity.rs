@@ -3,7 +3,7 @@
 use super::fk::parse_pair;
 use super::output::emit;
 use super::{Cli, CliResult, Failure, parse_pose};
-use rbrps::kinematics::{Pose, singularity};
+use rbrps::kinematics::{Pose, inverse_position, singularity};
 use rbrps::model::RobotModel;
 use serde::Serialize;
 use std::fmt::Write;
@@ -31,6 +31,9 @@ struct SingularityJson {
     line_det: f64,
     /// σ_min/σ_max of the normalised line matrix: the measure the planner uses.
     inv_cond: f64,
+    /// Whether the pose is within every joint range (the measures are geometry either way).
+    within_limits: bool,
+    violations: Vec<String>,
 }
 
 pub fn run(cli: &Cli, model: &RobotModel, args: &SingularityArgs) -> CliResult {
@@ -40,6 +43,8 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &SingularityArgs) -> CliResult {
         None => model.home,
     };
     let s = singularity(model, &pose, pair);
+    let violations: Vec<String> =
+        inverse_position(model, &pose).violations.iter().map(|v| v.to_string()).collect();
     let json = SingularityJson {
         pose: pose.to_array(),
         locked: pair.one_based(),
@@ -49,6 +54,8 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &SingularityArgs) -> CliResult {
         rssr_singular: s.rssr_singular,
         line_det: s.line_det,
         inv_cond: s.inv_cond,
+        within_limits: violations.is_empty(),
+        violations,
     };
     emit(cli.json, &json, || {
         let mut t = String::new();
@@ -63,6 +70,12 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &SingularityArgs) -> CliResult {
             "line-matrix determinant {:.6e} m^3, inverse condition number {:.6}",
             json.line_det, json.inv_cond
         );
+        if let Some(v) = json.violations.first() {
+            let _ = writeln!(
+                t,
+                "note: the robot cannot reach this pose ({v}); the measures describe its geometry"
+            );
+        }
         t
     });
     Ok(())

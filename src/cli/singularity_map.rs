@@ -28,7 +28,7 @@ pub struct SingularityMapArgs {
     #[arg(long, default_value_t = 121)]
     pub resolution: usize,
     /// Half-width of the grid around the home x, y (m).
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, default_value_t = 0.1, allow_hyphen_values = true)]
     pub extent: f64,
     /// A sweep instead of one slice: `z=FROM:TO:N` (m) or `yaw=FROM:TO:N` (rad), N slices on the `slice`
     /// timeline.

@@ -119,6 +119,11 @@ impl RobotModel {
         Self::from_urdf_str(&text, &name)
     }
 
+    /// The model in the URDF file `path`, or the built-in one when there is none (what `--urdf` does).
+    pub fn from_urdf_file_or_builtin(path: Option<impl AsRef<std::path::Path>>) -> Result<Self, ModelError> {
+        path.map_or_else(|| Ok(Self::builtin()), Self::from_urdf_file)
+    }
+
     /// Loads a model from URDF text; `source_name` names it in errors.
     pub fn from_urdf_str(text: &str, source_name: &str) -> Result<Self, ModelError> {
         urdf::model_from_urdf(text).map_err(|kind| ModelError { source_name: source_name.to_string(), kind })

@@ -1,0 +1,277 @@
+//! The health of a robot model, for the edit-the-URDF loop (`rbrps check`): does the loop close at home, how
+//! far is home from a singularity for each locked pair, how many assembly modes do the home lengths allow,
+//! which share of the default sampling box could be a roadmap node, and what is likely to go wrong.
+//!
+//! It knows the kinematics, the roadmap's sampling box and admissibility rule and the planner's
+//! singularity threshold, and uses the same numbers as they do ([`CheckOptions::for_model`]); it knows
+//! nothing of files, URDF text or the command line (a model that cannot be loaded never gets here).
+
+use crate::kinematics::{
+    LockedPair, Pose, Violation, assembly_modes, closure_at, inverse_position, singularity,
+};
+use crate::model::{LEGS, RobotModel};
+use crate::roadmap::{BuildOptions, SamplingBox, worst_margin};
+use rand::{SeedableRng, rngs::StdRng};
+use std::fmt;
+
+/// A home length farther than this fraction of the stroke from mid-stroke draws a warning: home should sit
+/// in the middle half of the stroke, so that the sampling box and the maneuvers have travel on both sides.
+pub const MID_STROKE_TOLERANCE: f64 = 0.25;
+
+/// What to check against.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CheckOptions {
+    /// Random poses drawn from `region`.
+    pub samples: usize,
+    pub seed: u64,
+    pub region: SamplingBox,
+    /// A sample with a smaller worst margin over the six pairs is not a roadmap node (as in the roadmap).
+    pub min_margin: f64,
+    /// Below this margin a path is singular (the planner's threshold).
+    pub singular_threshold: f64,
+}
+
+impl CheckOptions {
+    /// The numbers of the default roadmap (`rbrps roadmap build`, `rbrps plan`) for `model`.
+    pub fn for_model(model: &RobotModel) -> Self {
+        let build = BuildOptions::paper(model);
+        Self {
+            samples: 2000,
+            seed: build.seed,
+            region: build.region,
+            min_margin: build.min_margin,
+            singular_threshold: build.maneuver.path.singular_threshold,
+        }
+    }
+}
+
+/// One leg at home and over the sampling box.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LegReport {
+    /// Leg length at home (m).
+    pub length: f64,
+    pub stroke: [f64; 2],
+    /// Where the home length sits in the stroke: 0 fully retracted, 1 fully extended.
+    pub stroke_fraction: f64,
+    /// The shortest and longest length of the leg over the drawn samples (m).
+    pub box_lengths: [f64; 2],
+}
+
+/// One locked pair at home.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairReport {
+    pub pair: LockedPair,
+    /// The planner's singularity margin (inverse condition number of the line matrix).
+    pub inv_cond: f64,
+    pub line_det: f64,
+    /// Real assembly modes for the home lengths with this pair locked (home is one of them).
+    pub assembly_modes: usize,
+    /// Those of them within every joint range and collision-free.
+    pub modes_in_range: usize,
+}
+
+/// The random samples of the sampling box, by the first reason that keeps each from being a roadmap node.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SampleReport {
+    pub drawn: usize,
+    /// In range, collision-free and at least `min_margin` from every pair's singularities.
+    pub admissible: usize,
+    /// Outside a stroke, a joint range or a spherical joint's cone.
+    pub out_of_range: usize,
+    /// In range, but two legs collide.
+    pub collision: usize,
+    /// In range and collision-free, but too close to a singularity for some locked pair.
+    pub singular: usize,
+}
+
+impl SampleReport {
+    /// `admissible / drawn`.
+    pub fn share(&self) -> f64 {
+        if self.drawn == 0 { 0.0 } else { self.admissible as f64 / self.drawn as f64 }
+    }
+}
+
+/// Something that makes the model hard to plan with (it still loads).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Warning {
+    /// Home is closer to a singularity of `pair` than the planner accepts.
+    NearSingularHome { pair: LockedPair, inv_cond: f64, threshold: f64 },
+    /// Home is outside the middle half of leg `leg`'s stroke (0-based).
+    HomeOffMidStroke { leg: usize, length: f64, stroke: [f64; 2] },
+    /// No sample of the box could be a roadmap node.
+    NoAdmissibleSample { drawn: usize },
+}
+
+impl Warning {
+    /// A stable name for scripts: `near_singular_home`, `home_off_mid_stroke`, `no_admissible_sample`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Warning::NearSingularHome { .. } => "near_singular_home",
+            Warning::HomeOffMidStroke { .. } => "home_off_mid_stroke",
+            Warning::NoAdmissibleSample { .. } => "no_admissible_sample",
+        }
+    }
+}
+
+impl fmt::Display for Warning {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Warning::NearSingularHome { pair, inv_cond, threshold } => write!(
+                f,
+                "home is near-singular with legs {pair} locked (margin {inv_cond:.4}, the planner needs \
+                 {threshold}): no maneuver can lock that pair at home; move an anchor (legN_lock or \
+                 platform_anchorN origin) to make the layout less symmetric"
+            ),
+            Warning::HomeOffMidStroke { leg, length, stroke: [lo, hi] } => write!(
+                f,
+                "leg{n}: the home length {length:.4} m is at {pct:.0}% of the stroke {lo:.4}..{hi:.4} m, far \
+                 from mid-stroke ({mid:.4} m), so the leg has little travel on one side; change the \
+                 <limit lower/upper> of leg{n}'s slide joint, or move its anchors",
+                n = leg + 1,
+                pct = 100.0 * (length - lo) / (hi - lo),
+                mid = 0.5 * (lo + hi),
+            ),
+            Warning::NoAdmissibleSample { drawn } => write!(
+                f,
+                "none of the {drawn} samples of the sampling box can be a roadmap node: `rbrps roadmap build` \
+                 and `rbrps plan` will fail (the sample counts say why)"
+            ),
+        }
+    }
+}
+
+/// Everything `rbrps check` reports.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CheckReport {
+    pub home: Pose,
+    /// The joint-range and collision violations at home (empty: the loop closes).
+    pub home_violations: Vec<Violation>,
+    pub legs: [LegReport; LEGS],
+    pub pairs: [PairReport; 6],
+    pub samples: SampleReport,
+    pub warnings: Vec<Warning>,
+    pub options: CheckOptions,
+}
+
+impl CheckReport {
+    pub fn loop_closes(&self) -> bool {
+        self.home_violations.is_empty()
+    }
+}
+
+/// Checks `model` (see the module doc).
+pub fn check(model: &RobotModel, opts: &CheckOptions) -> CheckReport {
+    let home = model.home;
+    let ik = inverse_position(model, &home);
+    let (samples, box_lengths) = sample_box(model, opts);
+    let legs: [LegReport; LEGS] = std::array::from_fn(|k| {
+        let [lo, hi] = model.legs[k].stroke;
+        let length = ik.legs[k].length;
+        LegReport {
+            length,
+            stroke: [lo, hi],
+            stroke_fraction: (length - lo) / (hi - lo),
+            box_lengths: box_lengths[k],
+        }
+    });
+    let pairs = LockedPair::ALL.map(|pair| {
+        let s = singularity(model, &home, pair);
+        let modes = assembly_modes(model, &closure_at(model, &home, pair));
+        PairReport {
+            pair,
+            inv_cond: s.inv_cond,
+            line_det: s.line_det,
+            assembly_modes: modes.len(),
+            modes_in_range: modes.iter().filter(|m| inverse_position(model, &m.pose).within_limits()).count(),
+        }
+    });
+    let mut warnings = Vec::new();
+    for p in pairs.iter().filter(|p| p.inv_cond < opts.singular_threshold) {
+        warnings.push(Warning::NearSingularHome {
+            pair: p.pair,
+            inv_cond: p.inv_cond,
+            threshold: opts.singular_threshold,
+        });
+    }
+    for (leg, l) in legs.iter().enumerate() {
+        if (l.stroke_fraction - 0.5).abs() > MID_STROKE_TOLERANCE {
+            warnings.push(Warning::HomeOffMidStroke { leg, length: l.length, stroke: l.stroke });
+        }
+    }
+    if samples.drawn > 0 && samples.admissible == 0 {
+        warnings.push(Warning::NoAdmissibleSample { drawn: samples.drawn });
+    }
+    CheckReport { home, home_violations: ik.violations, legs, pairs, samples, warnings, options: *opts }
+}
+
+/// Draws the samples and sorts them by reason; also the range of each leg's length over them.
+fn sample_box(model: &RobotModel, opts: &CheckOptions) -> (SampleReport, [[f64; 2]; LEGS]) {
+    let mut rng = StdRng::seed_from_u64(opts.seed);
+    let mut report = SampleReport { drawn: opts.samples, ..Default::default() };
+    let mut range = [[f64::INFINITY, f64::NEG_INFINITY]; LEGS];
+    for _ in 0..opts.samples {
+        let pose = opts.region.draw(&mut rng);
+        let ik = inverse_position(model, &pose);
+        for (r, s) in range.iter_mut().zip(&ik.legs) {
+            *r = [r[0].min(s.length), r[1].max(s.length)];
+        }
+        if ik.violations.iter().any(|v| !v.is_collision()) {
+            report.out_of_range += 1;
+        } else if !ik.violations.is_empty() {
+            report.collision += 1;
+        } else if worst_margin(model, &pose) < opts.min_margin {
+            report.singular += 1;
+        } else {
+            report.admissible += 1;
+        }
+    }
+    if opts.samples == 0 {
+        range = model.legs.each_ref().map(|_| [f64::NAN; 2]);
+    }
+    (report, range)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::roadmap::admissible;
+
+    #[test]
+    fn the_reasons_add_up_and_agree_with_the_roadmaps_rule() {
+        let model = RobotModel::builtin();
+        let opts = CheckOptions { samples: 300, seed: 7, ..CheckOptions::for_model(&model) };
+        let r = check(&model, &opts);
+        let s = r.samples;
+        assert_eq!(s.admissible + s.out_of_range + s.collision + s.singular, s.drawn);
+        let mut rng = StdRng::seed_from_u64(opts.seed);
+        let by_rule = (0..opts.samples)
+            .filter(|_| admissible(&model, &opts.region.draw(&mut rng), opts.min_margin))
+            .count();
+        assert_eq!(s.admissible, by_rule);
+    }
+
+    #[test]
+    fn the_default_robot_has_no_warning() {
+        let model = RobotModel::builtin();
+        let r = check(&model, &CheckOptions { samples: 200, ..CheckOptions::for_model(&model) });
+        assert!(r.loop_closes());
+        assert!(r.warnings.is_empty(), "{:?}", r.warnings);
+        for p in &r.pairs {
+            assert!(p.assembly_modes >= 1 && p.modes_in_range >= 1 && p.modes_in_range <= p.assembly_modes);
+        }
+    }
+
+    #[test]
+    fn a_short_stroke_is_seen() {
+        let mut model = RobotModel::builtin();
+        let home = inverse_position(&model, &model.home).legs[1].length;
+        model.legs[1].stroke = [home - 0.01, home + 0.09];
+        let r = check(&model, &CheckOptions { samples: 50, ..CheckOptions::for_model(&model) });
+        assert!(
+            r.warnings.iter().any(|w| matches!(w, Warning::HomeOffMidStroke { leg: 1, .. })),
+            "{:?}",
+            r.warnings
+        );
+        assert!((r.legs[1].stroke_fraction - 0.1).abs() < 1e-9);
+    }
+}
