@@ -1,20 +1,33 @@
-//! Inverse and forward kinematics of the built-in robot: the lengths for a pose, then every platform pose
-//! those lengths allow with legs 1 and 2 locked (the assembly modes), and the singularity measures.
+//! Inverse and forward kinematics: the lengths for a pose near home, then every platform pose those lengths
+//! allow with legs 1 and 2 locked (the assembly modes), and the singularity measures.
 //!
-//! `cargo run --example kinematics`
+//! `cargo run --example kinematics [-- FILE.urdf]` (default: the built-in robot)
 
-use rbrps::kinematics::{LockedPair, Pose, assembly_modes, closure_at, inverse_position, singularity};
+use rbrps::kinematics::{
+    AssemblyMode, LockedPair, Pose, assembly_modes, closure_at, inverse_position, singularity,
+};
 use rbrps::model::RobotModel;
 
-fn main() {
-    let model = RobotModel::builtin();
-    let pose = Pose::from_array([0.01, -0.02, 0.3, 0.02, -0.01, 0.03]);
-    let ik = inverse_position(&model, &pose);
-    println!("lengths {:.5?}, within limits: {}", ik.lengths(), ik.within_limits());
+/// A pose a little away from home: 1 cm in x, −2 cm in y, a few hundredths of a radian of tilt and yaw.
+fn pose_near_home(model: &RobotModel) -> Pose {
+    let h = model.home.to_array();
+    let offset = [0.01, -0.02, 0.0, 0.02, -0.01, 0.03];
+    Pose::from_array(std::array::from_fn(|k| h[k] + offset[k]))
+}
 
+/// Inverse kinematics at `pose`, then the assembly modes of its lengths with `pair` locked.
+fn modes_of(model: &RobotModel, pose: &Pose, pair: LockedPair) -> Vec<AssemblyMode> {
+    let ik = inverse_position(model, pose);
+    println!("lengths {:.5?} m, within limits: {}", ik.lengths(), ik.within_limits());
+    // The closure: the four lengths and the locked legs' phi, as the brakes and actuators hold them.
+    assembly_modes(model, &closure_at(model, pose, pair))
+}
+
+fn main() -> Result<(), rbrps::model::ModelError> {
+    let model = RobotModel::from_urdf_file_or_builtin(std::env::args().nth(1))?;
+    let pose = pose_near_home(&model);
     let pair = LockedPair::ALL[0];
-    let closure = closure_at(&model, &pose, pair);
-    let modes = assembly_modes(&model, &closure);
+    let modes = modes_of(&model, &pose, pair);
     println!("{} assembly modes with legs {pair} locked:", modes.len());
     for m in &modes {
         let p = m.pose.to_array();
@@ -26,4 +39,15 @@ fn main() {
     }
     let s = singularity(&model, &pose, pair);
     println!("k1 {:?}, k2 {:?}, n {:?}, inverse condition number {:.3}", s.k1, s.k2, s.n, s.inv_cond);
+    Ok(())
+}
+
+#[test]
+fn the_pose_is_one_of_the_assembly_modes_of_its_own_lengths() {
+    let model = RobotModel::builtin();
+    let pose = pose_near_home(&model);
+    for pair in LockedPair::ALL {
+        let modes = modes_of(&model, &pose, pair);
+        assert!(modes.iter().any(|m| m.pose.distance(&pose, 0.1) < 1e-9), "pair {pair}");
+    }
 }
