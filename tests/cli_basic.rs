@@ -1,26 +1,9 @@
 //! The command line of SPEC §3 for `model` and `ik`: JSON keys, the stdout/stderr split, exit codes.
 
+mod common;
+
+use common::cli::{json_of, rbrps};
 use serde_json::Value;
-use std::process::{Command, Output};
-
-fn rbrps(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rbrps")).args(args).output().expect("run rbrps")
-}
-
-fn json_of(out: &Output) -> Value {
-    assert!(out.status.success(), "exit {:?}: {}", out.status.code(), String::from_utf8_lossy(&out.stderr));
-    serde_json::from_slice(&out.stdout).expect("stdout is exactly one JSON object")
-}
-
-/// Exit status 2 and a one-line message on standard error that contains `needle`; nothing on stdout.
-fn bad_input(args: &[&str], needle: &str) {
-    let out = rbrps(args);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
-    assert!(out.stdout.is_empty(), "{args:?}: nothing on stdout");
-    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
-    assert!(err.contains(needle), "{args:?}: '{err}' should mention '{needle}'");
-}
 
 #[test]
 fn model_json_has_the_spec_keys() {
@@ -80,21 +63,6 @@ fn ik_text_is_readable() {
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("within limits") && text.contains("leg4"), "{text}");
-}
-
-#[test]
-fn bad_poses_are_refused_with_exit_2() {
-    bad_input(&["ik", "--pose", "0,0,0.3,0,0"], "--pose: expected 6 comma-separated numbers");
-    bad_input(&["ik", "--pose", "0,0,zero,0,0,0"], "--pose: value 3 ('zero') is not a number");
-    bad_input(&["ik", "--pose", "0,0,NaN,0,0,0"], "--pose: value 3 ('NaN') is not a finite number");
-}
-
-#[test]
-fn a_missing_urdf_is_refused_with_exit_2() {
-    bad_input(
-        &["model", "--urdf", "/nonexistent/robot.urdf"],
-        "/nonexistent/robot.urdf: cannot read the file",
-    );
 }
 
 #[test]

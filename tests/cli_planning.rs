@@ -66,22 +66,12 @@ fn build_then_plan_through_a_roadmap_file() {
     assert_eq!(file["steps"][0]["lock"].as_array().unwrap().len(), 2, "a plan starts by choosing a pair");
 }
 
+/// (A roadmap built for another URDF: tests/cli_errors.rs.)
 #[test]
-fn a_roadmap_for_another_robot_or_a_broken_file_is_refused() {
+fn a_truncated_roadmap_file_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let rm = dir.path().join("rm.json");
     assert!(rbrps(&["roadmap", "build", "--samples", "4", "--out", rm.to_str().unwrap()]).status.success());
-    let edited = dir.path().join("longer.urdf");
-    let text = rbrps::model::BUILTIN_URDF.replacen(
-        r#"lower="0.2807" upper="0.3807""#,
-        r#"lower="0.2807" upper="0.3907""#,
-        1,
-    );
-    std::fs::write(&edited, text).unwrap();
-    let out = rbrps(&["plan", "--urdf", edited.to_str().unwrap(), "--roadmap", rm.to_str().unwrap()]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(stderr(&out).contains("it was built for another robot"), "{}", stderr(&out));
-
     let broken = dir.path().join("broken.json");
     let full = std::fs::read_to_string(&rm).unwrap();
     std::fs::write(&broken, &full[..full.len() / 3]).unwrap();
@@ -114,11 +104,4 @@ fn no_path_is_exit_1_and_says_what_was_tried() {
     assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
     assert!(stderr(&out).contains("no path: the start connects to"), "{}", stderr(&out));
     assert!(!plan.exists(), "no plan file for a failed query");
-}
-
-#[test]
-fn unreachable_start_is_bad_input() {
-    let out = rbrps(&["plan", "--from", "0,0,0.5,0,0,0", "--samples", "3"]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(stderr(&out).contains("--from: the pose is out of reach"), "{}", stderr(&out));
 }

@@ -1,13 +1,10 @@
 //! The URDF conversion layer: the built-in robot, and one fixture per documented error.
 
+mod common;
+
+use common::urdf::{edited, with_joint_element};
 use rbrps::kinematics::{LockedPair, inverse_position, leg_states, line_matrix};
 use rbrps::model::{BUILTIN_URDF, ModelErrorKind, RobotModel};
-
-/// The built-in URDF with `from` replaced by `to` (exactly once: the fixture must hit what it means to).
-fn edited(from: &str, to: &str) -> String {
-    assert_eq!(BUILTIN_URDF.matches(from).count(), 1, "fixture anchor '{from}' must occur once");
-    BUILTIN_URDF.replacen(from, to, 1)
-}
 
 fn load_error(text: &str) -> (ModelErrorKind, String) {
     let e = RobotModel::from_urdf_str(text, "fixture.urdf").expect_err("the fixture must be refused");
@@ -92,21 +89,8 @@ fn missing_link() {
     );
 }
 
-fn lock_axis_block(leg: usize) -> String {
-    format!("<child link=\"leg{leg}_yoke\"/>")
-}
-
 fn with_lock_axis(leg: usize, axis: &str) -> String {
-    // The lock joint's <axis> is the first after its <child>.
-    let anchor = lock_axis_block(leg);
-    let at = BUILTIN_URDF.find(&anchor).unwrap();
-    let rest = &BUILTIN_URDF[at..];
-    let ax = rest.find(r#"<axis xyz="0 0 1"/>"#).unwrap() + at;
-    format!(
-        "{}<axis xyz=\"{axis}\"/>{}",
-        &BUILTIN_URDF[..ax],
-        &BUILTIN_URDF[ax + r#"<axis xyz="0 0 1"/>"#.len()..]
-    )
+    with_joint_element(BUILTIN_URDF, &format!("leg{leg}_lock"), "axis", &format!("<axis xyz=\"{axis}\"/>"))
 }
 
 #[test]
@@ -130,21 +114,9 @@ fn tilted_lock_axis_is_refused() {
     assert!(msg.contains("base normal"), "{msg}");
 }
 
-/// The slide `<limit>` line of leg `leg`.
-fn slide_limit(leg: usize) -> String {
-    let at = BUILTIN_URDF.find(&format!("<joint name=\"leg{leg}_slide\"")).unwrap();
-    let rest = &BUILTIN_URDF[at..];
-    let s = rest.find("<limit").unwrap();
-    let e = rest[s..].find("/>").unwrap() + 2;
-    rest[s..s + e].to_string()
-}
-
 /// The built-in URDF with the slide `<limit>` of leg `leg` replaced.
 fn with_slide_limit(leg: usize, limit: &str) -> String {
-    let at = BUILTIN_URDF.find(&format!("<joint name=\"leg{leg}_slide\"")).unwrap();
-    let old = slide_limit(leg);
-    let s = BUILTIN_URDF[at..].find(&old).unwrap() + at;
-    format!("{}{limit}{}", &BUILTIN_URDF[..s], &BUILTIN_URDF[s + old.len()..])
+    with_joint_element(BUILTIN_URDF, &format!("leg{leg}_slide"), "limit", limit)
 }
 
 #[test]

@@ -264,3 +264,57 @@ fn a_plan_that_cannot_be_driven_is_an_error_not_a_recording() {
     let err = rbrps::viz::simulate(&model, &plan).unwrap_err();
     assert!(err.to_string().contains("before any lock"), "{err}");
 }
+
+/// The base and platform anchors drawn in a recording (`robot/base/anchors`, `robot/platform/anchors`).
+fn drawn_anchors(engine: &QueryEngine<StorageEngine>, entity: &str) -> Vec<[f32; 3]> {
+    let component = rerun::Points3D::descriptor_positions().component;
+    with_store(engine, |store| {
+        store
+            .iter_physical_chunks()
+            .filter(|c| c.entity_path().to_string() == entity)
+            .flat_map(|c| {
+                c.iter_component::<rerun::components::Position3D>(component)
+                    .flat_map(|batch| batch.iter().map(|p| [p.x(), p.y(), p.z()]).collect::<Vec<_>>())
+                    .collect::<Vec<_>>()
+            })
+            .collect()
+    })
+}
+
+#[test]
+fn a_recording_of_an_edited_urdf_draws_the_edited_robot() {
+    let dir = tempfile::tempdir().unwrap();
+    // Leg 2's base anchor moved 2 cm outwards, leg 4's platform anchor 1 cm inwards.
+    let text = rbrps::model::BUILTIN_URDF
+        .replacen(r#"xyz="0.017431 0.199239 0""#, r#"xyz="0.019174 0.219163 0""#, 1)
+        .replacen(r#"xyz="-0.042262 -0.090631 0""#, r#"xyz="-0.038036 -0.081568 0""#, 1);
+    let urdf = dir.path().join("edited.urdf");
+    std::fs::write(&urdf, &text).unwrap();
+    let model = rbrps::model::RobotModel::from_urdf_file(&urdf).unwrap();
+    let builtin = rbrps::model::RobotModel::builtin();
+    assert!((model.legs[1].base_anchor - builtin.legs[1].base_anchor).norm() > 0.019, "the edit took");
+    let rrd = dir.path().join("roadmap.rrd");
+    let out = rbrps(&[
+        "roadmap",
+        "build",
+        "--urdf",
+        urdf.to_str().unwrap(),
+        "--samples",
+        "4",
+        "--record",
+        rrd.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let (engine, _) = load(&rrd);
+    for (entity, expected) in [
+        ("/robot/base/anchors", model.legs.each_ref().map(|l| l.base_anchor)),
+        ("/robot/platform/anchors", model.legs.each_ref().map(|l| l.platform_anchor)),
+    ] {
+        let drawn = drawn_anchors(&engine, entity);
+        assert_eq!(drawn.len(), 4, "{entity}: {drawn:?}");
+        for (d, e) in drawn.iter().zip(&expected) {
+            let gap = (nalgebra::Vector3::new(d[0] as f64, d[1] as f64, d[2] as f64) - e).norm();
+            assert!(gap < 1e-6, "{entity}: drawn {d:?}, the edited model has {e:?}");
+        }
+    }
+}

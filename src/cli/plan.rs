@@ -77,7 +77,7 @@ pub fn load_roadmap(model: &RobotModel, path: &Path) -> Result<Roadmap, Failure>
     from_json(&text, &model.hash()).map_err(|e| {
         let hint = match e {
             RoadmapFileError::OtherModel { .. } => {
-                "`rbrps roadmap build --urdf FILE --out ROADMAP` builds one for the robot in FILE; or give \
+                "`rbrps roadmap build --urdf FILE --out ROADMAP` builds one for the robot in FILE, or give \
                  the --urdf it was built with"
             }
             _ => {

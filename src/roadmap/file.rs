@@ -17,7 +17,7 @@ pub enum RoadmapFileError {
     #[error("format '{found}' is not {FORMAT}")]
     Foreign { found: String },
     #[error(
-        "it was built for another robot (model hash {file}…, this robot {current}…): rebuild it with this URDF"
+        "it was built for another robot (model hash {file}…, this robot {current}…): build one for this robot"
     )]
     OtherModel { file: String, current: String },
     #[error("inconsistent content: {0}")]

@@ -1,6 +1,7 @@
 //! Helpers shared by the integration tests (`mod common;`). Each test file uses only part of them.
 #![allow(dead_code)]
 
+pub mod cli;
 pub mod maestro_emulator;
 pub mod replay;
 
@@ -19,3 +20,4 @@ pub fn region_pose(rng: &mut StdRng) -> Pose {
     ])
 }
 pub mod procs;
+pub mod urdf;
