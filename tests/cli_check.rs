@@ -138,6 +138,42 @@ fn a_changed_stroke_moves_the_limits_and_check_warns() {
     assert!(check["samples"]["out_of_range"].as_u64().unwrap() > 0);
 }
 
+#[test]
+fn plan_starts_at_an_edited_home() {
+    let dir = tempfile::tempdir().unwrap();
+    // The platform's home 5 mm higher: `plan`'s default start and goal move with it.
+    let raised = write(
+        dir.path(),
+        "raised.urdf",
+        &with_joint_element(
+            BUILTIN_URDF,
+            "platform_home",
+            "origin",
+            r#"<origin xyz="0 0 0.305" rpy="0 0 0"/>"#,
+        ),
+    );
+    let out_plan = dir.path().join("plan.json");
+    let v = json_of(&rbrps(&[
+        "plan",
+        "--urdf",
+        raised.to_str().unwrap(),
+        "--samples",
+        "4",
+        "--out",
+        out_plan.to_str().unwrap(),
+        "--json",
+    ]));
+    assert_eq!(v["plan"]["start"]["pose"], serde_json::json!([0.0, 0.0, 0.305, 0.0, 0.0, 0.0]));
+    let goal: Vec<f64> = v["plan"]["goal"]["pose"].as_array().unwrap().iter().map(f).collect();
+    let want = [0.03, 0.025, 0.307, -0.02, 0.03, 0.04];
+    assert!(goal.iter().zip(want).all(|(g, w)| (g - w).abs() < 1e-12), "{goal:?}");
+    let model = RobotModel::from_urdf_file(&raised).unwrap();
+    let start_lengths: Vec<f64> = v["plan"]["start"]["lengths"].as_array().unwrap().iter().map(f).collect();
+    for (got, leg) in start_lengths.iter().zip(inverse_position(&model, &model.home).legs) {
+        assert!((got - leg.length).abs() < 1e-9, "the plan starts at the edited home's lengths");
+    }
+}
+
 /// A symmetric layout: anchors at 90° steps on both discs, the platform similar to the base.
 fn symmetric_layout() -> String {
     let mut text = BUILTIN_URDF.to_string();

@@ -82,6 +82,11 @@ fn singularity_json_has_the_spec_keys() {
     }
     let c = v["inv_cond"].as_f64().unwrap();
     assert!(c > 0.0 && c <= 1.0);
+    assert_eq!(v["within_limits"], true);
+    // A pose the robot cannot reach is described, and said to be out of reach.
+    let far = json_of(&rbrps(&["singularity", "--pose", "0,0,0.45,0,0,0", "--locked", "1,3", "--json"]));
+    assert_eq!(far["within_limits"], false);
+    assert!(far["violations"][0].as_str().unwrap().contains("outside the stroke"), "{far}");
 }
 
 #[test]
