@@ -70,8 +70,16 @@ pub fn clap_one_line(e: &clap::Error, mut cli: clap::Command) -> String {
         .map(|l| l.strip_prefix("error:").map_or(*l, str::trim))
         .filter(|l| !l.starts_with("For more information"))
         .collect();
+    // A line that ends in ':' introduces the next (`not provided:` / `--locked <I,J>`); others are separate.
+    let mut text = String::new();
+    for l in problem {
+        if !text.is_empty() {
+            text.push_str(if text.ends_with(':') { " " } else { "; " });
+        }
+        text.push_str(l);
+    }
     let usage = usage.map_or(String::new(), |u| format!("usage: {u}; "));
-    format!("{} ({usage}run '{command} --help' for more)", problem.join(" "))
+    format!("{text} ({usage}run '{command} --help' for more)")
 }
 
 /// The directory a file will be written to (`.` for a bare name).

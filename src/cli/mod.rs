@@ -108,23 +108,21 @@ pub fn main() -> ExitCode {
 }
 
 fn run(cli: &Cli) -> CliResult {
-    if let Command::Check(args) = &cli.command {
-        return check::run(cli, args);
-    }
-    let model = load_model(cli.urdf.as_deref())?;
+    // `check` names its own file; every other command uses `--urdf` or the built-in robot.
+    let model = || load_model(cli.urdf.as_deref());
     match &cli.command {
-        Command::Check(_) => unreachable!("handled above: check names its own file"),
-        Command::Model => model::run(cli, &model),
-        Command::Ik(args) => ik::run(cli, &model, args),
-        Command::Fk(args) => fk::run(cli, &model, args),
-        Command::Singularity(args) => singularity::run(cli, &model, args),
-        Command::Maneuver(args) => maneuver::run(cli, &model, args),
-        Command::Roadmap(cmd) => roadmap::run(cli, &model, cmd),
-        Command::Plan(args) => plan::run(cli, &model, args),
-        Command::SingularityMap(args) => singularity_map::run(cli, &model, args),
-        Command::Controller(args) => controller::run(cli, &model, args),
-        Command::Execute(args) => execute::run(cli, &model, args),
-        Command::DemoExecutor(args) => controller::run_demo(cli, &model, args),
+        Command::Check(args) => check::run(cli, args),
+        Command::Model => model::run(cli, &model()?),
+        Command::Ik(args) => ik::run(cli, &model()?, args),
+        Command::Fk(args) => fk::run(cli, &model()?, args),
+        Command::Singularity(args) => singularity::run(cli, &model()?, args),
+        Command::Maneuver(args) => maneuver::run(cli, &model()?, args),
+        Command::Roadmap(cmd) => roadmap::run(cli, &model()?, cmd),
+        Command::Plan(args) => plan::run(cli, &model()?, args),
+        Command::SingularityMap(args) => singularity_map::run(cli, &model()?, args),
+        Command::Controller(args) => controller::run(cli, &model()?, args),
+        Command::Execute(args) => execute::run(cli, &model()?, args),
+        Command::DemoExecutor(args) => controller::run_demo(cli, &model()?, args),
     }
 }
 
