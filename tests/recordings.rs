@@ -362,3 +362,60 @@ fn a_recording_of_an_edited_urdf_draws_the_edited_robot() {
         }
     }
 }
+
+/// Every text of the `TextLog`s on `entity`, in store order.
+fn texts(engine: &QueryEngine<StorageEngine>, entity: &str) -> Vec<String> {
+    let component = rerun::TextLog::descriptor_text().component;
+    with_store(engine, |store| {
+        store
+            .iter_physical_chunks()
+            .filter(|c| c.entity_path().to_string() == entity)
+            .flat_map(|c| {
+                c.iter_component::<rerun::components::Text>(component)
+                    .flat_map(|batch| batch.iter().map(|t| t.as_str().to_string()).collect::<Vec<_>>())
+                    .collect::<Vec<_>>()
+            })
+            .collect()
+    })
+}
+
+#[test]
+fn a_fault_on_the_servo_card_shows_in_the_execution_recording() {
+    use common::maestro_emulator::{Emulator, PROTOCOL_ERROR};
+    let dir = tempfile::tempdir().unwrap();
+    let (plan, rrd) = (dir.path().join("plan.json"), dir.path().join("fault.rrd"));
+    let out = rbrps(&["plan", "--samples", "30", "--out", plan.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    // A card driving the actuators at mid-stroke (1500 µs), the built-in robot's home: the plan's start.
+    let emu = Emulator::start();
+    (0..4).for_each(|ch| emu.set_position(ch, 6000));
+    let u = Universe::new("recfault");
+    let controller = u.spawn(&["controller", "--port", emu.path_str()]);
+    u.watcher().wait_alive();
+    let run = u.spawn(&["execute", plan.to_str().unwrap(), "--record", rrd.to_str().unwrap(), "--json"]);
+    let start = std::time::Instant::now();
+    while !(4..8).any(|ch| emu.target(ch) >= 6000) {
+        if start.elapsed() > std::time::Duration::from_secs(20) {
+            let (status, out, err) = run.wait(std::time::Duration::from_secs(20));
+            panic!("no pair was ever released: execute {status}: {out} {err}");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    emu.set_errors(PROTOCOL_ERROR);
+    let (status, out, err) = run.wait(std::time::Duration::from_secs(30));
+    assert_eq!(status.code(), Some(1), "{out} {err}");
+    let json: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(json["recording"], rrd.to_str().unwrap(), "the recording is written when the run fails too");
+    controller.sigterm();
+    assert!(controller.wait(std::time::Duration::from_secs(5)).0.success());
+    u.finish();
+
+    let (engine, _) = load(&rrd);
+    let log = texts(&engine, "/execution/log");
+    assert!(log.iter().any(|t| t.starts_with("FAULT") && t.contains("servo card error")), "{log:?}");
+    assert!(log.iter().any(|t| t == "mode FAULT"), "{log:?}");
+    assert!(log.last().is_some_and(|t| t.starts_with("stopped after")), "{log:?}");
+    // On the card the pose is tracked by forward kinematics: the robot is drawn while it moves.
+    assert!(rows(&engine, "time", "/robot/legs") > 5);
+}

@@ -97,7 +97,10 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &ExecuteArgs) -> CliResult {
         duration_s: since.elapsed().as_secs_f64(),
         ..Default::default()
     };
-    if let Some(l) = live {
+    if let Some(mut l) = live {
+        // The state that ended the run (a FAULT, say) never reached the observer: log it too.
+        let state = *exec.state();
+        l.observe(since, &Progress { item: done, t_s: 0.0, planned: state.targets, state });
         let (text, ok) = match &outcome {
             Ok(_) => ("plan completed".to_string(), true),
             Err(e) => (format!("stopped after {done} of {} steps: {e}", plan.steps.len()), false),

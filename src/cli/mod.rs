@@ -61,9 +61,9 @@ pub enum Command {
     Plan(plan::PlanArgs),
     /// Heatmaps of the singularity margin over an x-y grid, per locked pair, as a Rerun recording.
     SingularityMap(singularity_map::SingularityMapArgs),
-    /// The rig controller process: safety state machine, simulated rig, iceoryx2 link.
+    /// The rig controller process: safety state machine, simulated rig or Maestro servo card, iceoryx2 link.
     Controller(controller::ControllerArgs),
-    /// Execute a plan file on a running controller (`rbrps controller --sim`), with a progress bar.
+    /// Execute a plan file on a running controller, with a progress bar and an optional live Rerun log.
     Execute(execute::ExecuteArgs),
     /// Streams the demonstration trajectory to a running controller (tests and demos).
     #[command(hide = true)]
