@@ -16,6 +16,7 @@ pub mod kinematics;
 pub mod maneuver;
 pub mod model;
 pub mod plan;
+pub mod realtime;
 pub mod rig;
 pub mod roadmap;
 pub mod viz;

@@ -109,6 +109,7 @@ fn two_maneuver_plan(model: &RobotModel) -> Plan {
         steps,
         cost: 0.0,
         duration: None,
+        model_hash: Some(model.hash()),
     }
 }
 
@@ -180,11 +181,14 @@ fn a_plan_that_starts_with_a_drive_or_a_missing_file_is_bad_input() {
     let model = RobotModel::builtin();
     let link = Link::new("xbad");
     let mut plan = two_maneuver_plan(&model);
+    let mut other = plan.clone();
+    other.model_hash = Some("0123456789abcdef".repeat(4));
+    let other_robot = link.write("other-robot.json", &other.to_json());
     plan.steps.remove(0);
     let drive_first = link.write("drive-first.json", &plan.to_json());
     let missing = link.files.path().join("missing.json");
     let garbage = link.write("garbage.json", "{not json");
-    for file in [&drive_first, &missing, &garbage] {
+    for file in [&drive_first, &missing, &garbage, &other_robot] {
         let (status, out, err) = link.execute(file).wait(Duration::from_secs(10));
         assert_eq!(status.code(), Some(2), "{}: {err}", file.display());
         assert!(out.is_empty(), "{out}");
@@ -193,6 +197,8 @@ fn a_plan_that_starts_with_a_drive_or_a_missing_file_is_bad_input() {
     }
     let (_, _, err) = link.execute(&drive_first).wait(Duration::from_secs(10));
     assert!(err.contains("step 1") && err.contains("lock"), "{err}");
+    let (_, _, err) = link.execute(&other_robot).wait(Duration::from_secs(10));
+    assert!(err.contains("another robot") && err.contains("--urdf"), "{err}");
 }
 
 #[test]

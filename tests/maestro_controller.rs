@@ -14,8 +14,11 @@ use std::time::{Duration, Instant};
 
 const BRAKES: [u8; 4] = [4, 5, 6, 7];
 const ACTUATORS: [usize; 4] = [0, 1, 2, 3];
-/// The rig file of these tests: the default wiring, timings that differ from the defaults.
-const RIG: &str = "[brakes]\nengage_time_ms = 60\nrelease_time_ms = 40\n[motion]\nsettle_margin_ms = 150\n";
+/// The rig file of these tests: the default wiring, timings that differ from the defaults. The reply time-out
+/// is 200 ms, not 100: the emulator thread shares two loaded CPUs with the whole test suite.
+const RIG: &str = "[serial]\nreply_timeout_ms = 200\n[brakes]\nengage_time_ms = 60\nrelease_time_ms = 40\n\
+                   [motion]\nsettle_margin_ms = 150\n";
+const REPLY_TIMEOUT: Duration = Duration::from_millis(200);
 const ENGAGE: Duration = Duration::from_millis(60);
 const SETTLE_MARGIN: Duration = Duration::from_millis(150);
 /// 1500 µs: mid-stroke, the built-in robot's home length.
@@ -54,7 +57,7 @@ impl Rig {
     }
 
     fn executor(&self, repeat: usize) -> Proc {
-        self.u.spawn(&["demo-executor", "--json", "--repeat", &repeat.to_string()])
+        self.u.spawn(&["demo-executor", "--json", "--repeat", &repeat.to_string(), "--heartbeat-ms", "500"])
     }
 
     /// Starts the controller, runs the demonstration trajectory once to its end; returns the controller.
@@ -197,12 +200,13 @@ fn a_silent_card_faults_and_the_last_bytes_lock_every_brake() {
     assert_eq!(status.code(), Some(1), "{err}");
     assert!(err.contains("did not take or answer"), "{err}");
     // The card still listens: what the controller sent after the silence began ends with every brake low,
-    // within two reply time-outs (100 ms each) and a cycle.
+    // within two reply time-outs and a few cycles.
     let samples = check_byte_stream(&rig.emu.log());
     let last = samples.last().unwrap();
     assert!(high(last).is_empty(), "{samples:?}");
     assert!(
-        last.at >= silent_from.get() && last.at - silent_from.get() < Duration::from_millis(300),
+        last.at >= silent_from.get()
+            && last.at - silent_from.get() < 2 * REPLY_TIMEOUT + Duration::from_millis(100),
         "{last:?}"
     );
     rig.u.finish();
@@ -282,4 +286,50 @@ fn a_missing_or_busy_port_is_bad_input() {
     assert_eq!(status.code(), Some(2), "{err}");
     assert!(err.contains("command port"), "{err}");
     u.finish();
+}
+
+/// When the brake outputs were last all low, if they are now.
+fn all_low_since(rig: &Rig) -> Option<Duration> {
+    let samples = brake_outputs_over_time(&rig.emu.log(), &BRAKES);
+    samples.last().filter(|s| high(s).is_empty()).map(|s| s.at)
+}
+
+#[test]
+fn sigterm_mid_run_locks_every_brake_on_the_card_and_exits_0() {
+    let rig = Rig::new("maeterm");
+    let (controller, watcher, executor) = mid_run(&rig);
+    let at = rig.emu.log().last().unwrap().at;
+    controller.sigterm();
+    let (status, _, err) = controller.wait(Duration::from_secs(5));
+    assert!(status.success(), "{err}");
+    let locked = all_low_since(&rig).expect("every brake output low at the end");
+    assert!(
+        locked >= at && locked - at < Duration::from_millis(100),
+        "locked {:?} after SIGTERM",
+        locked - at
+    );
+    check_byte_stream(&rig.emu.log());
+    // The executor sees the controller go and stops with an error.
+    assert!(!executor.wait(Duration::from_secs(5)).0.success());
+    drop(watcher);
+    rig.u.finish();
+}
+
+#[test]
+fn a_killed_executor_trips_the_watchdog_and_the_card_locks_every_brake() {
+    let rig = Rig::new("maekill");
+    let (controller, watcher, executor) = mid_run(&rig);
+    let at = rig.emu.log().last().unwrap().at;
+    executor.kill_9();
+    drop(executor);
+    let states = watcher.watch(Duration::from_secs(5), |s, _| s.mode == 4);
+    assert!(states.last().unwrap().faults & fault::WATCHDOG != 0);
+    std::thread::sleep(Duration::from_millis(50));
+    let locked = all_low_since(&rig).expect("every brake output low after the watchdog");
+    // The watchdog (100 ms) plus a cycle or two and their queries (the exact watchdog time is tested on the
+    // simulated rig, tests/multiprocess.rs).
+    assert!(locked - at < Duration::from_millis(250), "locked {:?} after the kill", locked - at);
+    check_byte_stream(&rig.emu.log());
+    drop(watcher);
+    rig.stop(controller);
 }

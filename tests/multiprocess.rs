@@ -254,3 +254,34 @@ fn an_executor_without_a_controller_reports_it_instead_of_hanging() {
     assert!(since.elapsed() < Duration::from_secs(2));
     link.finish();
 }
+
+/// The scheduling policy and real-time priority of a process (`/proc/PID/stat` fields 41 and 40).
+fn policy(pid: u32) -> (u32, u32) {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap();
+    // Fields after the command name, which is in parentheses and may hold spaces.
+    let rest: Vec<&str> = stat.rsplit_once(')').unwrap().1.split_whitespace().collect();
+    (rest[38].parse().unwrap(), rest[37].parse().unwrap())
+}
+
+#[test]
+fn the_controller_runs_under_sched_fifo_when_asked() {
+    let link = Link::new("rtprio");
+    let args = ["controller", "--sim", "--rt-priority", "10"];
+    let (status, _, err) =
+        link.u.spawn(&[&args[..], &["--max-cycles", "5"]].concat()).wait(Duration::from_secs(10));
+    if status.code() == Some(2) {
+        // Without the privilege (an ordinary user, a container without CAP_SYS_NICE): one line, what to do.
+        assert!(err.contains("--rt-priority") && err.contains("CAP_SYS_NICE"), "{err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        return link.finish();
+    }
+    assert!(status.success(), "{err}");
+    let controller = link.u.spawn(&args);
+    let watcher = link.watcher();
+    watcher.wait_alive();
+    assert_eq!(policy(controller.0.id()), (1, 10), "SCHED_FIFO (policy 1) at priority 10");
+    controller.sigterm();
+    assert!(controller.wait(Duration::from_secs(5)).0.success());
+    drop(watcher);
+    link.finish();
+}

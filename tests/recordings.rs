@@ -390,9 +390,13 @@ fn a_fault_on_the_servo_card_shows_in_the_execution_recording() {
     let emu = Emulator::start();
     (0..4).for_each(|ch| emu.set_position(ch, 6000));
     let u = Universe::new("recfault");
-    let controller = u.spawn(&["controller", "--port", emu.path_str()]);
+    // Generous time-outs: the emulator thread shares two loaded CPUs with the whole test suite.
+    let rig = dir.path().join("rig.toml");
+    std::fs::write(&rig, "[serial]\nreply_timeout_ms = 500\n").unwrap();
+    let controller = u.spawn(&["controller", "--port", emu.path_str(), "--rig", rig.to_str().unwrap()]);
     u.watcher().wait_alive();
-    let run = u.spawn(&["execute", plan.to_str().unwrap(), "--record", rrd.to_str().unwrap(), "--json"]);
+    let (plan, rrd) = (plan.to_str().unwrap(), rrd.to_str().unwrap());
+    let run = u.spawn(&["execute", plan, "--record", rrd, "--json", "--heartbeat-ms", "1000"]);
     let start = std::time::Instant::now();
     while !(4..8).any(|ch| emu.target(ch) >= 6000) {
         if start.elapsed() > std::time::Duration::from_secs(20) {
@@ -406,12 +410,12 @@ fn a_fault_on_the_servo_card_shows_in_the_execution_recording() {
     let (status, out, err) = run.wait(std::time::Duration::from_secs(30));
     assert_eq!(status.code(), Some(1), "{out} {err}");
     let json: serde_json::Value = serde_json::from_str(&out).unwrap();
-    assert_eq!(json["recording"], rrd.to_str().unwrap(), "the recording is written when the run fails too");
+    assert_eq!(json["recording"], rrd, "the recording is written when the run fails too");
     controller.sigterm();
     assert!(controller.wait(std::time::Duration::from_secs(5)).0.success());
     u.finish();
 
-    let (engine, _) = load(&rrd);
+    let (engine, _) = load(Path::new(rrd));
     let log = texts(&engine, "/execution/log");
     assert!(log.iter().any(|t| t.starts_with("FAULT") && t.contains("servo card error")), "{log:?}");
     assert!(log.iter().any(|t| t == "mode FAULT"), "{log:?}");

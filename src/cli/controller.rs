@@ -64,6 +64,10 @@ pub struct ControllerArgs {
     /// Time the cycle with a WaitSet interval instead of the precise schedule (more jitter).
     #[arg(long)]
     pub interval_ticks: bool,
+    /// Run under SCHED_FIFO at this priority (1..99) with the memory locked (needs root or CAP_SYS_NICE and
+    /// CAP_IPC_LOCK); keeps the loop's period jitter within ~0.2 ms on a busy computer.
+    #[arg(long, value_name = "PRIORITY")]
+    pub rt_priority: Option<i32>,
     /// Stop after this many cycles (benchmarks).
     #[arg(long, hide = true)]
     pub max_cycles: Option<u64>,
@@ -106,6 +110,10 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &ControllerArgs) -> CliResult {
         record_periods: false,
     };
     options.ipc.config().map_err(Failure::input)?;
+    if let Some(priority) = args.rt_priority {
+        rbrps::realtime::make_realtime(priority)
+            .map_err(|e| Failure::input(anyhow!("--rt-priority: {e}")))?;
+    }
     match &args.port {
         Some(port) => {
             let (mut rig, safety) = maestro::open(port, args, safety)?;
@@ -126,8 +134,9 @@ fn run_loop<R: Rig>(
     what: &str,
     args: &ControllerArgs,
 ) -> CliResult {
+    let rt = args.rt_priority.map_or(String::new(), |p| format!(", SCHED_FIFO {p}"));
     eprintln!(
-        "controller: rig '{}' ({what}), {} Hz, watchdog {} ms",
+        "controller: rig '{}' ({what}), {} Hz, watchdog {} ms{rt}",
         options.ipc.rig, args.rate, args.watchdog_ms
     );
     let report =

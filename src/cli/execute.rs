@@ -71,6 +71,7 @@ struct ExecuteJson {
 
 pub fn run(cli: &Cli, model: &RobotModel, args: &ExecuteArgs) -> CliResult {
     let plan = load_plan(&args.plan)?;
+    check_robot(&plan, model, &args.plan)?;
     let trajectory = trajectory_from_plan(model, &plan)
         .map_err(|e| Failure::input(anyhow!("{}: {e}", args.plan.display())))?;
     let settings = args.link.settings();
@@ -135,6 +136,21 @@ fn load_plan(path: &Path) -> Result<Plan, Failure> {
         .with_context(|| format!("{}: cannot read the plan", path.display()))
         .map_err(Failure::input)?;
     Plan::from_json(&text).map_err(|e| Failure::input(anyhow!("{}: {e}", path.display())))
+}
+
+/// A plan made for another robot would drive this one along paths nobody checked.
+fn check_robot(plan: &Plan, model: &RobotModel, path: &Path) -> Result<(), Failure> {
+    let current = model.hash();
+    match &plan.model_hash {
+        Some(h) if *h != current => Err(Failure::input(anyhow!(
+            "{}: made for another robot (model hash {}…, this one {}…): plan again for this robot, or give \
+             execute the --urdf the plan was made with",
+            path.display(),
+            &h[..12.min(h.len())],
+            &current[..12]
+        ))),
+        _ => Ok(()),
+    }
 }
 
 fn connect(options: ExecutorOptions) -> Result<Executor, Failure> {

@@ -120,7 +120,7 @@ mod tests {
 
     fn plan_from(model: &RobotModel, steps: Vec<Step>) -> Plan {
         let start = PlanConfiguration::from(&Configuration::at(model, &model.home));
-        Plan { format: FORMAT.into(), start, goal: start, steps, cost: 0.0, duration: None }
+        Plan { format: FORMAT.into(), start, goal: start, steps, cost: 0.0, duration: None, model_hash: None }
     }
 
     fn drive(lengths: [f64; 4], duration: Option<f64>) -> Step {

@@ -60,6 +60,10 @@ pub struct Plan {
     /// Sum of the drive durations (s).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub duration: Option<f64>,
+    /// [`RobotModel::hash`] of the robot the plan was made for (an extra key of SPEC §4; plans without it
+    /// are accepted for any robot).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model_hash: Option<String>,
 }
 
 /// Why a plan file cannot be used.
@@ -111,6 +115,7 @@ impl Plan {
             steps,
             cost: route.cost,
             duration: Some(total),
+            model_hash: Some(model.hash()),
         }
     }
 

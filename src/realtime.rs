@@ -1,0 +1,60 @@
+//! Real-time scheduling for the controller process (Linux): `SCHED_FIFO` at a given priority and the process's
+//! memory locked in RAM, so that the 200 Hz loop is neither preempted by ordinary processes nor stalled by a
+//! page fault. Measured effect on the development VM: docs/ipc.md ("Controller loop").
+//!
+//! It knows the kernel's scheduling calls and nothing of the controller; failures are values (no permission
+//! is the usual one) with what to do about them.
+
+use thiserror::Error;
+
+/// The priorities `SCHED_FIFO` takes.
+pub const PRIORITIES: std::ops::RangeInclusive<i32> = 1..=99;
+
+/// Why real-time scheduling could not be had.
+#[derive(Debug, Error, PartialEq, Eq)]
+pub enum RealtimeError {
+    #[error("real-time priority {priority} is outside 1..99")]
+    Range { priority: i32 },
+    #[error(
+        "cannot switch to SCHED_FIFO priority {priority}: {message} (run as root, grant CAP_SYS_NICE, or raise \
+         the user's rtprio limit in /etc/security/limits.conf)"
+    )]
+    Scheduler { priority: i32, message: String },
+    #[error(
+        "cannot lock the controller's memory: {message} (run as root, grant CAP_IPC_LOCK, or raise the user's \
+         memlock limit)"
+    )]
+    LockMemory { message: String },
+}
+
+/// Puts the calling process (and every thread it starts afterwards) under `SCHED_FIFO` at `priority` and
+/// locks its current and future memory.
+pub fn make_realtime(priority: i32) -> Result<(), RealtimeError> {
+    if !PRIORITIES.contains(&priority) {
+        return Err(RealtimeError::Range { priority });
+    }
+    let param = libc::sched_param { sched_priority: priority };
+    // SAFETY: plain system calls on this process with a valid parameter block.
+    if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) } != 0 {
+        let message = std::io::Error::last_os_error().to_string();
+        return Err(RealtimeError::Scheduler { priority, message });
+    }
+    // SAFETY: as above.
+    if unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } != 0 {
+        let message = std::io::Error::last_os_error().to_string();
+        return Err(RealtimeError::LockMemory { message });
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn priorities_outside_the_fifo_range_are_refused_before_any_call() {
+        for p in [0, 100, -1] {
+            assert_eq!(make_realtime(p), Err(RealtimeError::Range { priority: p }));
+        }
+    }
+}
