@@ -4,13 +4,13 @@
 //! sweep on a grid `refine` times finer (a mode only one of the two finds is printed, with the pose to
 //! reproduce it).
 //!
-//! `cargo run --release --example fk_stress -- [poses per pair] [seed] [far|region] [refine]`
+//! `cargo run --release --example fk_stress -- [poses per pair] [seed] [far|region] [refine] [samples]`
+//! (`samples`: per loop of the sweep under test, default [`DEFAULT_SAMPLES`]).
 
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 use rayon::prelude::*;
 use rbrps::kinematics::{
-    DEFAULT_SAMPLES, LockedPair, Pose, assembly_modes, assembly_modes_with, closure_at, inverse_position,
-    singularity,
+    DEFAULT_SAMPLES, LockedPair, Pose, assembly_modes_with, closure_at, inverse_position, singularity,
 };
 use rbrps::model::RobotModel;
 
@@ -58,6 +58,7 @@ fn main() {
     let seed: u64 = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(1);
     let far = args.get(3).is_none_or(|a| a != "region");
     let refine: usize = args.get(4).and_then(|a| a.parse().ok()).unwrap_or(8);
+    let samples: usize = args.get(5).and_then(|a| a.parse().ok()).unwrap_or(DEFAULT_SAMPLES);
     let m = RobotModel::builtin();
     let length = m.characteristic_length();
     let mut total = Tally::default();
@@ -74,13 +75,13 @@ fn main() {
             .par_iter()
             .map(|p| {
                 let closure = closure_at(&m, p, pair);
-                let modes = assembly_modes(&m, &closure);
+                let modes = assembly_modes_with(&m, &closure, samples);
                 let close = |a: &Pose, b: &Pose| a.distance(b, length) < 1e-7;
                 let found = modes.iter().any(|x| close(&x.pose, p));
                 let twice = modes.iter().enumerate().any(|(a, x)| modes[..a].iter().any(|y| close(&x.pose, &y.pose)));
                 let (mut missed, mut extra) = (0, 0);
                 if refine > 1 {
-                    let fine = assembly_modes_with(&m, &closure, DEFAULT_SAMPLES * refine);
+                    let fine = assembly_modes_with(&m, &closure, samples * refine);
                     for f in fine.iter().filter(|f| !modes.iter().any(|x| close(&x.pose, &f.pose))) {
                         missed += 1;
                         let nearest = fine

@@ -4,7 +4,8 @@ use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 use proptest::prelude::*;
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 use rbrps::kinematics::{
-    Closure, LockedPair, MAX_MODES, NewtonOptions, Pose, assembly_modes, closure_at, inverse_position,
+    Closure, DEFAULT_SAMPLES, LockedPair, MAX_MODES, NewtonOptions, Pose, assembly_modes,
+    assembly_modes_with, closure_at, inverse_position,
 };
 use rbrps::model::RobotModel;
 
@@ -59,15 +60,7 @@ proptest! {
 }
 
 proptest! {
-    // Far from the workspace the sweep still misses about one pose in 8,000 (two roots inside one grid
-    // cell next to a branch end; README, "Forward kinematics"): a fixed seed keeps this test deterministic
-    // while that case is open, instead of failing one CI run in twenty.
-    #![proptest_config(ProptestConfig {
-        cases: 400,
-        rng_seed: proptest::test_runner::RngSeed::Fixed(20261213),
-        failure_persistence: None,
-        ..ProptestConfig::default()
-    })]
+    #![proptest_config(ProptestConfig::with_cases(400))]
 
     #[test]
     fn true_pose_is_among_the_modes_far_beyond(pose in far_pose(), pair in any_pair()) {
@@ -81,6 +74,22 @@ proptest! {
         check_modes(builtin(), &p, pair)?;
     }
 
+    /// Every mode, not only the true pose: the default sweep finds what one on a grid 8 times finer finds.
+    #[test]
+    fn far_modes_agree_with_a_finer_sweep(pose in far_pose(), pair in any_pair()) {
+        let m = builtin();
+        let p = Pose::from_array(pose);
+        prop_assume!(rbrps::kinematics::singularity(m, &p, pair).inv_cond > 1e-3);
+        let closure = closure_at(m, &p, pair);
+        let modes = assembly_modes(m, &closure);
+        let fine = assembly_modes_with(m, &closure, 8 * DEFAULT_SAMPLES);
+        let length = m.characteristic_length();
+        for f in &fine {
+            prop_assert!(modes.iter().any(|x| x.pose.distance(&f.pose, length) < 1e-7),
+                "the finer sweep found a mode the default missed: {:?}", f.pose.to_array());
+        }
+        prop_assert_eq!(modes.len(), fine.len());
+    }
 }
 
 proptest! {

@@ -1,0 +1,340 @@
+//! The two root finders of the all-modes sweep: the real roots of a polynomial of degree ≤ 4, isolated
+//! between the roots of its derivative (exact up to rounding: no sampling), and every root of a smooth
+//! 2π-periodic function from samples of its value and slope.
+//!
+//! The periodic finder brackets sign changes between samples and refines them by Newton's method safeguarded
+//! by bisection. A cell without a sign change is searched where two roots may hide in it: where the slopes
+//! at its ends show that `|g|` has a minimum inside (the minimum is located from the slope's sign change; if
+//! `g` changes sign there, both roots are bracketed), and where the tangent at one end reaches zero within
+//! the cell (a sharp turn: the cell is halved, a few levels deep). What it does not see: two roots inside a
+//! cell where neither test fires, i.e. `g` turning twice within one cell with both ends' tangents pointing
+//! away from zero — a feature far finer than the sampling.
+
+/// Up to four real roots, ascending.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct Roots {
+    pub xs: [f64; 4],
+    pub n: usize,
+}
+
+impl Roots {
+    fn push(&mut self, x: f64) {
+        if self.n < 4 {
+            self.xs[self.n] = x;
+            self.n += 1;
+        }
+    }
+
+    pub fn as_slice(&self) -> &[f64] {
+        &self.xs[..self.n]
+    }
+}
+
+/// `Σ c[k] x^k`.
+#[inline]
+pub(super) fn horner(c: &[f64], x: f64) -> f64 {
+    c.iter().rev().fold(0.0, |acc, &k| acc * x + k)
+}
+
+/// Real roots of `Σ c[k] x^k`, degree ≤ 4. Leading coefficients below `1e-13` of the largest are dropped (a
+/// root beyond `1e13` is not one the callers can use).
+pub(super) fn poly_roots(c: &[f64]) -> Roots {
+    let scale = c.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let mut deg = c.len().saturating_sub(1).min(4);
+    while deg > 0 && c[deg].abs() <= 1e-13 * scale {
+        deg -= 1;
+    }
+    let mut out = Roots::default();
+    if deg == 0 || !scale.is_finite() {
+        return out;
+    }
+    let c = &c[..=deg];
+    if deg == 1 {
+        out.push(-c[0] / c[1]);
+        return out;
+    }
+    let mut dc = [0.0; 4];
+    for k in 1..=deg {
+        dc[k - 1] = k as f64 * c[k];
+    }
+    let critical = poly_roots(&dc[..deg]);
+    let bound = 1.0 + c[..deg].iter().fold(0.0f64, |m, v| m.max((v / c[deg]).abs()));
+    let mut breaks = [0.0; 5];
+    let mut nb = 0;
+    breaks[nb] = -bound;
+    nb += 1;
+    for &x in critical.as_slice() {
+        if x > -bound && x < bound {
+            breaks[nb] = x;
+            nb += 1;
+        }
+    }
+    breaks[nb] = bound;
+    nb += 1;
+    for k in 0..nb - 1 {
+        let (lo, hi) = (breaks[k], breaks[k + 1]);
+        let (vlo, vhi) = (horner(c, lo), horner(c, hi));
+        if vlo == 0.0 && k > 0 {
+            out.push(lo); // a double root at a critical point
+        } else if vhi != 0.0 && (vlo < 0.0) != (vhi < 0.0) {
+            out.push(bisect_poly(c, lo, hi, vlo));
+        }
+    }
+    out
+}
+
+fn bisect_poly(c: &[f64], mut lo: f64, mut hi: f64, vlo: f64) -> f64 {
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if mid <= lo || mid >= hi {
+            break;
+        }
+        let v = horner(c, mid);
+        if v == 0.0 {
+            return mid;
+        }
+        if (v < 0.0) == (vlo < 0.0) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// A sample of a function: where, its value, its slope.
+#[derive(Debug, Clone, Copy)]
+struct Sample {
+    x: f64,
+    g: f64,
+    d: f64,
+}
+
+/// How many times a suspicious cell is halved at most.
+const MAX_DEPTH: usize = 6;
+
+/// How much larger than the curvature the samples show `|g''|` is assumed to get within a cell.
+const CURVATURE_MARGIN: f64 = 2.0;
+
+/// A bound on `|g''|` over a cell from its end samples: the cubic Hermite interpolant's curvature at both
+/// ends and the mean curvature, times [`CURVATURE_MARGIN`].
+#[inline]
+fn curvature(ga: f64, da: f64, gb: f64, db: f64, h: f64) -> f64 {
+    let chord = 6.0 * (gb - ga) / h;
+    let at_a = (chord - 4.0 * da - 2.0 * db) / h;
+    let at_b = (-chord + 2.0 * da + 4.0 * db) / h;
+    CURVATURE_MARGIN * at_a.abs().max(at_b.abs()).max((db - da).abs() / h)
+}
+
+/// `g > 0` at both ends of a cell of width `h` with slopes `da`, `db`: true when no root fits in the cell
+/// under the curvature bound — the Taylor lower bounds from the two ends, `g(a) + g'(a)·x − M·x²/2` and the
+/// same from `b`, stay positive until they meet.
+#[inline]
+fn root_free(ga: f64, da: f64, gb: f64, db: f64, h: f64) -> bool {
+    let m = curvature(ga, da, gb, db, h);
+    // How far each bound stays positive: the positive root of −M/2·x² + g'·x + g, cancellation-free.
+    let reach = |g: f64, d: f64| {
+        let den = (d * d + 2.0 * m * g).sqrt() - d;
+        if den > 0.0 { 2.0 * g / den } else { f64::INFINITY }
+    };
+    reach(ga, da) + reach(gb, -db) > h
+}
+
+/// A sign change over a cell: true when the slope keeps its sign under the curvature bound, so that the
+/// cell holds one root.
+#[inline]
+fn monotone(a: Sample, b: Sample) -> bool {
+    let h = b.x - a.x;
+    let m = curvature(a.g, a.d, b.g, b.d, h);
+    a.d * b.d > 0.0 && a.d.abs() + b.d.abs() > m * h
+}
+
+/// The periodic root finder over one function `eval` (value and slope, `None` where undefined).
+pub(super) struct Periodic<'a, F: FnMut(f64) -> Option<(f64, f64)>> {
+    pub eval: &'a mut F,
+    /// `|g|` below this at a minimum of `|g|` counts as a double root (0: never).
+    pub double_tol: f64,
+}
+
+impl<F: FnMut(f64) -> Option<(f64, f64)>> Periodic<'_, F> {
+    fn sample(&mut self, x: f64) -> Option<Sample> {
+        (self.eval)(x).filter(|(g, d)| g.is_finite() && d.is_finite()).map(|(g, d)| Sample { x, g, d })
+    }
+
+    /// Every root on `[x0, x0 + 2π)` from `n` samples, each pushed once to `out`, ascending.
+    pub fn roots(&mut self, x0: f64, n: usize, out: &mut Vec<f64>) {
+        let step = std::f64::consts::TAU / n as f64;
+        let first = self.sample(x0);
+        let mut prev = first;
+        for k in 1..=n {
+            let cur = if k == n {
+                first.map(|s| Sample { x: x0 + std::f64::consts::TAU, ..s })
+            } else {
+                self.sample(x0 + step * k as f64)
+            };
+            if let (Some(a), Some(b)) = (prev, cur) {
+                self.cell(a, b, 0, out);
+            }
+            prev = cur;
+        }
+    }
+
+    fn cell(&mut self, a: Sample, b: Sample, depth: usize, out: &mut Vec<f64>) {
+        if a.g == 0.0 {
+            out.push(a.x); // a root on a sample belongs to the cell it starts
+            return;
+        }
+        if b.g == 0.0 {
+            return;
+        }
+        let deeper = depth < MAX_DEPTH;
+        if (a.g < 0.0) != (b.g < 0.0) {
+            if !deeper || monotone(a, b) {
+                out.push(self.refine(a, b));
+            } else {
+                self.halve(a, b, depth, out);
+            }
+            return;
+        }
+        // Same sign: make g positive at both ends.
+        let s = a.g.signum();
+        let (ga, da, gb, db) = (s * a.g, s * a.d, s * b.g, s * b.d);
+        if root_free(ga, da, gb, db, b.x - a.x) {
+            return;
+        }
+        if da < 0.0 && db > 0.0 {
+            self.minimum(a, b, s, depth, out);
+        } else if deeper {
+            self.halve(a, b, depth, out);
+        }
+    }
+
+    fn halve(&mut self, a: Sample, b: Sample, depth: usize, out: &mut Vec<f64>) {
+        let Some(m) = self.sample(0.5 * (a.x + b.x)) else { return };
+        self.cell(a, m, depth + 1, out);
+        self.cell(m, b, depth + 1, out);
+    }
+
+    /// `s·g` positive at both ends, falling at `a`, rising at `b`: locate its minimum from the sign change of
+    /// the slope; if `g` changes sign on the way, search both sides.
+    fn minimum(&mut self, a: Sample, b: Sample, s: f64, depth: usize, out: &mut Vec<f64>) {
+        let (mut lo, mut hi) = (a, b);
+        let mut best = if s * a.g < s * b.g { a } else { b };
+        // Regula falsi on the slope (Illinois), bisection every fourth step.
+        let (mut wlo, mut whi) = (1.0, 1.0);
+        for it in 0..60 {
+            let (dl, dh) = (s * lo.d * wlo, s * hi.d * whi);
+            let mut x = lo.x - dl * (hi.x - lo.x) / (dh - dl);
+            if !(x > lo.x && x < hi.x) || it % 4 == 3 {
+                x = 0.5 * (lo.x + hi.x);
+            }
+            if x <= lo.x || x >= hi.x {
+                break;
+            }
+            let Some(m) = self.sample(x) else { break };
+            if s * m.g <= 0.0 {
+                if m.g == 0.0 {
+                    out.push(m.x); // a double root
+                } else {
+                    self.cell(a, m, depth + 1, out);
+                    self.cell(m, b, depth + 1, out);
+                }
+                return;
+            }
+            if s * m.g < s * best.g {
+                best = m;
+            }
+            if s * m.d < 0.0 {
+                lo = m;
+                whi *= 0.5;
+                wlo = 1.0;
+            } else {
+                hi = m;
+                wlo *= 0.5;
+                whi = 1.0;
+            }
+            // Stop once the quadratic model of the remaining bracket cannot reach zero.
+            if root_free(s * lo.g, s * lo.d, s * hi.g, s * hi.d, hi.x - lo.x)
+                || hi.x - lo.x <= 1e-13 * (1.0 + lo.x.abs())
+            {
+                break;
+            }
+        }
+        if best.g.abs() < self.double_tol {
+            out.push(best.x);
+        }
+    }
+
+    /// A root in `[a, b]` (a sign change): Newton from the better end, kept inside the bracket; bisection
+    /// when a step leaves it or the bracket did not halve in two steps.
+    fn refine(&mut self, a: Sample, b: Sample) -> f64 {
+        let (mut lo, mut hi) = if a.g < 0.0 { (a, b) } else { (b, a) }; // g(lo.x) < 0 < g(hi.x)
+        let mut x = if a.g.abs() < b.g.abs() { a } else { b };
+        let mut widths = [f64::INFINITY; 2];
+        for _ in 0..100 {
+            let (l, r) = (lo.x.min(hi.x), lo.x.max(hi.x));
+            let width = r - l;
+            if width <= 4.0 * f64::EPSILON * (1.0 + l.abs()) {
+                break;
+            }
+            let stalled = width > 0.5 * widths[0];
+            widths = [widths[1], width];
+            let newton = x.x - x.g / x.d;
+            let t = if !stalled && newton > l && newton < r { newton } else { 0.5 * (l + r) };
+            if t <= l || t >= r {
+                break;
+            }
+            let Some(m) = self.sample(t) else { break };
+            if m.g == 0.0 {
+                return m.x;
+            }
+            let step = (m.x - x.x).abs();
+            if m.g < 0.0 {
+                lo = m;
+            } else {
+                hi = m;
+            }
+            x = m;
+            if step <= 2.0 * f64::EPSILON * (1.0 + m.x.abs()) {
+                break;
+            }
+        }
+        if lo.g.abs() < hi.g.abs() { lo.x } else { hi.x }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quartic_roots_of_a_product() {
+        // (x + 2)(x − 0.5)(x − 0.5001)(x − 3) expanded.
+        let rs = [-2.0, 0.5, 0.5001, 3.0];
+        let mut c = [1.0, 0.0, 0.0, 0.0, 0.0];
+        for (k, r) in rs.iter().enumerate() {
+            for j in (0..=k + 1).rev() {
+                c[j] = if j > 0 { c[j - 1] } else { 0.0 } - r * c[j];
+            }
+        }
+        let got = poly_roots(&c);
+        assert_eq!(got.n, 4, "{got:?}");
+        for (g, r) in got.as_slice().iter().zip(rs) {
+            assert!((g - r).abs() < 1e-9, "{g} vs {r}");
+        }
+        // No real roots: x⁴ + 1.
+        assert_eq!(poly_roots(&[1.0, 0.0, 0.0, 0.0, 1.0]).n, 0);
+    }
+
+    #[test]
+    fn periodic_finds_a_close_pair_inside_one_cell() {
+        // cos(x) − 0.999999 has two roots 2.8e-3 apart around 0; 16 samples, cell 0.39.
+        let mut eval = |x: f64| Some((x.cos() - 0.999_999, -x.sin()));
+        let mut out = Vec::new();
+        Periodic { eval: &mut eval, double_tol: 0.0 }.roots(-1.0, 16, &mut out);
+        assert_eq!(out.len(), 2, "{out:?}");
+        for x in out {
+            assert!((x.cos() - 0.999_999).abs() < 1e-15);
+        }
+    }
+}
