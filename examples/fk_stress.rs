@@ -4,13 +4,17 @@
 //! sweep on a grid `refine` times finer (a mode only one of the two finds is printed, with the pose to
 //! reproduce it).
 //!
-//! `cargo run --release --example fk_stress -- [poses per pair] [seed] [far|region] [refine] [samples]`
-//! (`samples`: per loop of the sweep under test, default [`DEFAULT_SAMPLES`]).
+//! `cargo run --release --example fk_stress -- [poses per pair] [seed] [far|region|far-singular] [refine]
+//! [samples] [multistart]` (`samples`: per loop of the sweep under test, default [`DEFAULT_SAMPLES`];
+//! `multistart`: that many random Newton starts per pose as an independent check, default none;
+//! `far-singular`: far poses without the singularity filter).
 
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 use rayon::prelude::*;
 use rbrps::kinematics::{
-    DEFAULT_SAMPLES, LockedPair, Pose, assembly_modes_with, closure_at, inverse_position, singularity,
+    Closure, DEFAULT_SAMPLES, LockedPair, NewtonOptions, Pose, assembly_modes_with, closure_at,
+    inverse_position, singularity,
 };
 use rbrps::model::RobotModel;
 
@@ -37,9 +41,36 @@ fn region_pose(rng: &mut StdRng) -> [f64; 6] {
 }
 
 /// The filters of the far-beyond property test: a leg plane exists, not next to a singularity.
-fn admissible(m: &RobotModel, p: &Pose, pair: LockedPair) -> bool {
+fn admissible(m: &RobotModel, p: &Pose, pair: LockedPair, filter_singular: bool) -> bool {
     inverse_position(m, p).legs.iter().zip(&m.legs).all(|(s, l)| (s.point - l.base_anchor).xy().norm() > 1e-3)
-        && singularity(m, p, pair).inv_cond > 1e-3
+        && (!filter_singular || singularity(m, p, pair).inv_cond > 1e-3)
+}
+
+/// Newton from `starts` random poses: the distinct converged poses.
+fn multistart(m: &RobotModel, closure: &Closure, starts: usize, seed: u64) -> Vec<Pose> {
+    let mut rng = StdRng::seed_from_u64(seed);
+    let opts = NewtonOptions { tolerance: 1e-12, max_iterations: 60, max_step: 0.05 };
+    let mut found: Vec<Pose> = Vec::new();
+    for _ in 0..starts {
+        let q = UnitQuaternion::from_quaternion(Quaternion::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        ));
+        let t = Vector3::new(
+            rng.random_range(-0.4..0.4),
+            rng.random_range(-0.4..0.4),
+            rng.random_range(-0.5..0.5),
+        );
+        let seed = Pose { translation: t, rotation: q.to_rotation_matrix() };
+        if let Ok(s) = closure.solve_near(m, &seed, &opts)
+            && found.iter().all(|f| f.distance(&s.pose, m.characteristic_length()) > 1e-7)
+        {
+            found.push(s.pose);
+        }
+    }
+    found
 }
 
 #[derive(Default)]
@@ -57,8 +88,10 @@ fn main() {
     let n: usize = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(8000);
     let seed: u64 = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(1);
     let far = args.get(3).is_none_or(|a| a != "region");
+    let filter_singular = args.get(3).is_none_or(|a| a != "far-singular");
     let refine: usize = args.get(4).and_then(|a| a.parse().ok()).unwrap_or(8);
     let samples: usize = args.get(5).and_then(|a| a.parse().ok()).unwrap_or(DEFAULT_SAMPLES);
+    let starts: usize = args.get(6).and_then(|a| a.parse().ok()).unwrap_or(0);
     let m = RobotModel::builtin();
     let length = m.characteristic_length();
     let mut total = Tally::default();
@@ -67,7 +100,7 @@ fn main() {
         let mut poses = Vec::with_capacity(n);
         while poses.len() < n {
             let p = Pose::from_array(if far { far_pose(&mut rng) } else { region_pose(&mut rng) });
-            if admissible(&m, &p, pair) {
+            if admissible(&m, &p, pair, filter_singular) {
                 poses.push(p);
             }
         }
@@ -97,6 +130,14 @@ fn main() {
                     }
                     extra = modes.iter().filter(|x| !fine.iter().any(|f| close(&x.pose, &f.pose))).count();
                 }
+                if starts > 0 {
+                    for b in multistart(&m, &closure, starts, p.translation.x.to_bits()) {
+                        if !modes.iter().any(|x| close(&x.pose, &b)) {
+                            missed += 1;
+                            println!("  multistart found {:?}", b.to_array());
+                        }
+                    }
+                }
                 if !found || twice || missed > 0 || extra > 0 {
                     println!(
                         "pair {pair}: true pose found {found}, twice {twice}, missed vs fine {missed}, extra vs fine \
@@ -118,8 +159,8 @@ fn main() {
             t.extra_vs_fine += extra;
         }
         println!(
-            "pair {pair}: {} poses, {} modes, true pose missed {}, reported twice {}, modes missed vs {}x grid {}, \
-             extra {}",
+            "pair {pair}: {} poses, {} modes, true pose missed {}, reported twice {}, modes missed vs {}x grid or \
+             multistart {}, extra {}",
             t.cases, t.modes, t.true_missed, t.twice, refine, t.missed_vs_fine, t.extra_vs_fine
         );
         total.cases += t.cases;

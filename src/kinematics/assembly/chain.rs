@@ -382,8 +382,10 @@ impl Sweep {
 
     /// The platform pose of an evaluated point.
     pub fn pose(&self, p: &Point) -> Pose {
-        let world = Matrix3::from_columns(&[p.u, p.r3_dir, p.u.cross(&p.r3_dir)]);
-        let rotation = Rotation3::from_matrix(&(world * self.platform_triad.transpose()));
+        // Orthonormal up to rounding by construction (the Newton polish follows): no polar decomposition.
+        let y = (p.r3_dir - p.u * p.u.dot(&p.r3_dir)).normalize();
+        let world = Matrix3::from_columns(&[p.u, y, p.u.cross(&y)]);
+        let rotation = Rotation3::from_matrix_unchecked(world * self.platform_triad.transpose());
         Pose { translation: p.p1 - rotation * self.b1, rotation }
     }
 }
