@@ -1,7 +1,34 @@
 //! Every assembly mode: all real poses of the 2RS-2US structure (paper §II-A) for given lengths, locked
 //! pair and locked `phi`.
 //!
-//! DOC PLACEHOLDER
+//! Method. Held by legs 1, 2 (the locked pair) and 3 the platform has one degree of freedom: its motion is a
+//! set of closed curves, and the assembly modes are the points of those curves where leg 4 has its length,
+//! the roots of `f = |P4 − A4| − d4` along them. The curves are followed with the paper's closed-form
+//! sub-problems (eqs. 1–9, module `chain`): `θ1` puts `P1` on its circle, the RSSR closure (eq. 1) gives two `P2`
+//! (a square root), the rotation about `P1P2` that puts `P3` on its sphere (eq. 2) two platforms (another).
+//! Where a discriminant vanishes (a branch end, where a plain sweep over `θ1` sees `f` turn like a square
+//! root) the two signs are joined into one loop by running the parameter as `x = m − h·cos χ`, so that `f`
+//! is smooth and 2π-periodic on every loop and no loop has an end:
+//!  1. the RSSR discriminant is a trigonometric quadratic in `θ1`: its zeros, which delimit the level-1
+//!     loops, are the real roots of a quartic, found exactly (no sampling);
+//!  2. the `P3` discriminant along each level-1 loop is sampled ([`DEFAULT_SAMPLES`] per loop, value and
+//!     slope) and its zeros found by the periodic root finder: they delimit the level-2 loops;
+//!  3. `f` along each level-2 loop, with the same finder. Every root is polished by the 6×6 Newton of
+//!     [`super::fk`] and duplicates are merged.
+//!
+//! The periodic finder (module `roots`) brackets the sign changes between samples and refines them by Newton's
+//! method safeguarded by bisection. A cell is left alone only when its end values and slopes exclude a root
+//! (or a second and third one, for a sign change) under a curvature bound — twice the curvature of the
+//! cubic Hermite interpolant; otherwise it is halved, up to six times, and where the slopes show a minimum
+//! of `|g|` inside, the minimum is located. So a close pair of roots inside one cell, or a short loop
+//! between two samples, is found. About 560 evaluations per solve on the built-in robot.
+//!
+//! Limits. The curvature bound is estimated from the samples, not proven: a feature of `f` much narrower
+//! than a cell (1/96 of a loop) that leaves no trace in the values and slopes at the cell's ends could still
+//! hide a pair of roots; none was seen in the stress runs of `examples/fk_stress.rs` (README). Next to a
+//! singularity two modes nearly coincide (a double root is a singular configuration): a pair whose `|f|`
+//! dips through zero by less than 1e-10 m may be reported once. Where the chain itself is degenerate (the
+//! `P1P2` axis through `A2`, an RSSR discriminant vanishing twice in one place) samples are dropped.
 
 mod chain;
 mod roots;
@@ -65,6 +92,7 @@ fn spins(sweep: &Sweep, lp: &Rssr, samples: usize, xs: &mut Vec<f64>) -> Vec<Spi
             Vec::new()
         };
     }
+    xs.sort_by(f64::total_cmp);
     let n = xs.len();
     (0..n)
         .filter_map(|k| {
@@ -102,4 +130,45 @@ pub fn closure_at(model: &RobotModel, pose: &Pose, pair: LockedPair) -> Closure 
     let legs = super::leg_states(model, pose);
     let [i, j] = pair.locked();
     Closure { pair, phi: [legs[i].phi, legs[j].phi], lengths: legs.map(|l| l.length) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(200))]
+
+        /// The root finder trusts the slopes: they must be those of the values, on both levels and through
+        /// the branch ends.
+        #[test]
+        fn slopes_match_central_differences(
+            pose in (-0.15..0.15f64, -0.15..0.15f64, -0.4..0.4f64, -0.8..0.8f64, -0.8..0.8f64, -1.5..1.5f64),
+            pair in 0..6usize,
+            x in 0.0..std::f64::consts::TAU,
+        ) {
+            let model = RobotModel::builtin();
+            let (px, py, pz, r, p, w) = pose;
+            let closure = closure_at(&model, &Pose::from_array([px, py, pz, r, p, w]), LockedPair::ALL[pair]);
+            let mut sweep = Sweep::new(&model, &closure);
+            let mut rssr = Vec::new();
+            sweep.rssr_loops(&mut rssr);
+            let h = 1e-6;
+            let close = |d: f64, num: f64, scale: f64| (d - num).abs() <= 1e-4 * (d.abs() + scale);
+            let mut xs = Vec::new();
+            for lp in &rssr {
+                let disc = |t: f64| sweep.frame(lp, t).map(|fr| (fr.disc, fr.disc_d));
+                if let (Some((_, d)), Some((lo, _)), Some((hi, _))) = (disc(x), disc(x - h), disc(x + h)) {
+                    prop_assert!(close(d, (hi - lo) / (2.0 * h), 1e-6), "disc slope {d} vs {}", (hi - lo) / (2.0 * h));
+                }
+                for sp in spins(&sweep, lp, DEFAULT_SAMPLES, &mut xs) {
+                    let f = |t: f64| sweep.residual(lp, &sp, t).map(|(f, d, _)| (f, d));
+                    if let (Some((_, d)), Some((lo, _)), Some((hi, _))) = (f(x), f(x - h), f(x + h)) {
+                        prop_assert!(close(d, (hi - lo) / (2.0 * h), 1e-6), "f slope {d} vs {}", (hi - lo) / (2.0 * h));
+                    }
+                }
+            }
+        }
+    }
 }
