@@ -17,28 +17,11 @@ use rbrps::kinematics::{
     inverse_position, singularity,
 };
 use rbrps::model::RobotModel;
+use rbrps::roadmap::SamplingBox;
 
-fn far_pose(rng: &mut StdRng) -> [f64; 6] {
-    [
-        rng.random_range(-0.15..0.15),
-        rng.random_range(-0.15..0.15),
-        rng.random_range(-0.4..0.4),
-        rng.random_range(-0.8..0.8),
-        rng.random_range(-0.8..0.8),
-        rng.random_range(-1.5..1.5),
-    ]
-}
-
-fn region_pose(rng: &mut StdRng) -> [f64; 6] {
-    [
-        rng.random_range(-0.04..0.04),
-        rng.random_range(-0.04..0.04),
-        rng.random_range(0.295..0.305),
-        rng.random_range(-0.05..0.05),
-        rng.random_range(-0.05..0.05),
-        rng.random_range(-0.05..0.05),
-    ]
-}
+/// Far from the workspace: the box of the far-beyond property test (platform below or at the base, tilted by up
+/// to 0.8 rad).
+const FAR: SamplingBox = SamplingBox { centre: [0.0; 6], half_width: [0.15, 0.15, 0.4, 0.8, 0.8, 1.5] };
 
 /// The filters of the far-beyond property test: a leg plane exists, not next to a singularity.
 fn admissible(m: &RobotModel, p: &Pose, pair: LockedPair, filter_singular: bool) -> bool {
@@ -93,13 +76,14 @@ fn main() {
     let samples: usize = args.get(5).and_then(|a| a.parse().ok()).unwrap_or(DEFAULT_SAMPLES);
     let starts: usize = args.get(6).and_then(|a| a.parse().ok()).unwrap_or(0);
     let m = RobotModel::builtin();
+    let region = SamplingBox::paper(&m);
     let length = m.characteristic_length();
     let mut total = Tally::default();
     for (k, pair) in LockedPair::ALL.into_iter().enumerate() {
         let mut rng = StdRng::seed_from_u64(seed * 1000 + k as u64);
         let mut poses = Vec::with_capacity(n);
         while poses.len() < n {
-            let p = Pose::from_array(if far { far_pose(&mut rng) } else { region_pose(&mut rng) });
+            let p = if far { FAR.draw(&mut rng) } else { region.draw(&mut rng) };
             if admissible(&m, &p, pair, filter_singular) {
                 poses.push(p);
             }
