@@ -14,7 +14,7 @@
 //! no closed form; its zeros come from the periodic root finder and the loop runs in the level-1 parameter.
 //! Where a discriminant never vanishes the loop is the parameter's own circle, one per sign.
 
-use super::roots::{Roots, horner, poly_roots};
+use super::roots::{Focus, Roots, horner, poly_roots};
 use crate::kinematics::Pose;
 use crate::kinematics::fk::Closure;
 use crate::model::RobotModel;
@@ -68,6 +68,29 @@ pub(super) enum Spin {
     Interval { m: f64, h: f64 },
     /// `ψ = χ`, one sign.
     Full { sigma: f64 },
+}
+
+impl Spin {
+    /// A focus given in `ψ` as places of `χ` on this loop (none if the loop does not pass there).
+    pub fn foci(&self, f: &Focus) -> impl Iterator<Item = Focus> {
+        let tau = std::f64::consts::TAU;
+        let found = match *self {
+            Spin::Full { .. } => [Some(*f), None],
+            Spin::Interval { m, h } => {
+                let psi = f.x + ((m - f.x) / tau).round() * tau;
+                let c = (m - psi) / h;
+                if c.abs() >= 1.0 {
+                    [None, None]
+                } else {
+                    let chi = c.acos();
+                    // dψ/dχ = h·sin χ, and ψ − ψ_end ≈ h·χ²/2 next to an end.
+                    let w = (f.w / (h * (1.0 - c * c).sqrt())).min((2.0 * f.w / h).sqrt());
+                    [Some(Focus { x: chi, w }), Some(Focus { x: tau - chi, w })]
+                }
+            }
+        };
+        found.into_iter().flatten()
+    }
 }
 
 /// The geometry of one locked pair in the paper's roles.
@@ -254,6 +277,56 @@ impl Sweep {
         let off = bad - std::f64::consts::PI;
         (self.co, self.so) = (off.cos(), off.sin());
         self.quartic()
+    }
+
+    /// Where the level-1 loop `lp` nearly pinches (the RSSR discriminant, away from the loop's ends, comes
+    /// close to zero: `P2` swings fast there), as places of `ψ` and the widths of the turns.
+    pub fn rssr_foci(&mut self, lp: &Rssr, out: &mut Vec<Focus>) {
+        match *lp {
+            Rssr::Interval { tm, th, qt } => {
+                // The quotient is a quadratic: its minimum inside the interval.
+                if qt[2] <= 0.0 {
+                    return;
+                }
+                let t = -qt[1] / (2.0 * qt[2]);
+                let c = (tm - t) / th;
+                if c.abs() >= 1.0 {
+                    return;
+                }
+                let wt = (horner(&qt, t).max(0.0) / qt[2]).sqrt();
+                let psi = c.acos();
+                let w = wt / (th * (1.0 - c * c).sqrt());
+                out.extend([Focus { x: psi, w }, Focus { x: std::f64::consts::TAU - psi, w }]);
+            }
+            Rssr::Full { .. } => {
+                // Critical points of D(θ) = Q(t)/(1 + t²)²: the roots of Q'(1 + t²) − 4tQ, a quartic, with
+                // t = ∞ put where D is largest.
+                let (mut best, mut highest) = (0.0, f64::NEG_INFINITY);
+                for k in 0..16 {
+                    let th = std::f64::consts::TAU * k as f64 / 16.0;
+                    let v = self.rssr_disc(th.cos(), th.sin());
+                    if v > highest {
+                        (best, highest) = (th, v);
+                    }
+                }
+                let (q, _) = self.offset_at(best);
+                let p =
+                    [q[1], 2.0 * q[2] - 4.0 * q[0], 3.0 * q[3] - 3.0 * q[1], 4.0 * q[4] - 2.0 * q[2], -q[3]];
+                let off = self.so.atan2(self.co);
+                for &t in poly_roots(&p).as_slice() {
+                    let th = off + 2.0 * t.atan();
+                    let h = 1e-4;
+                    let d = |x: f64| self.rssr_disc(x.cos(), x.sin());
+                    let (d0, curv) = (d(th), (d(th + h) - 2.0 * d(th) + d(th - h)) / (h * h));
+                    if curv > 0.0 && d0 > 0.0 {
+                        out.push(Focus {
+                            x: th.rem_euclid(std::f64::consts::TAU),
+                            w: (2.0 * d0 / curv).sqrt(),
+                        });
+                    }
+                }
+            }
+        }
     }
 
     /// Levels 1 and 2 at `ψ` on `lp`, with derivatives w.r.t. `ψ`.

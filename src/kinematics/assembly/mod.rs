@@ -38,7 +38,7 @@ use super::Pose;
 use super::fk::{Closure, NewtonOptions};
 use crate::model::RobotModel;
 use chain::{Rssr, Spin, Sweep};
-use roots::Periodic;
+use roots::{Focus, Periodic};
 
 /// Samples per loop of the sweep.
 pub const DEFAULT_SAMPLES: usize = 96;
@@ -63,13 +63,18 @@ pub fn assembly_modes_with(model: &RobotModel, closure: &Closure, samples: usize
     let mut sweep = Sweep::new(model, closure);
     let mut rssr = Vec::with_capacity(2);
     sweep.rssr_loops(&mut rssr);
+    let cell = std::f64::consts::TAU / samples as f64;
     let mut candidates: Vec<Pose> = Vec::new();
-    let mut xs = Vec::new();
+    let (mut xs, mut psi_foci, mut chi_foci) = (Vec::new(), Vec::new(), Vec::new());
     for lp in &rssr {
-        for sp in spins(&sweep, lp, samples, &mut xs) {
+        psi_foci.clear();
+        sweep.rssr_foci(lp, &mut psi_foci);
+        for sp in spins(&sweep, lp, samples, &mut psi_foci, &mut xs) {
+            chi_foci.clear();
+            chi_foci.extend(psi_foci.iter().flat_map(|f| sp.foci(f)).filter(|f| f.w < 2.0 * cell));
             xs.clear();
             let mut f = |chi: f64| sweep.residual(lp, &sp, chi).map(|(f, d, _)| (f, d));
-            Periodic { eval: &mut f, double_tol: 1e-10 }.roots(0.0, samples, &mut xs);
+            Periodic { eval: &mut f, double_tol: 1e-10 }.roots(0.0, samples, &chi_foci, None, &mut xs);
             candidates.extend(
                 xs.iter().filter_map(|&chi| sweep.residual(lp, &sp, chi)).map(|(_, _, p)| sweep.pose(&p)),
             );
@@ -79,11 +84,22 @@ pub fn assembly_modes_with(model: &RobotModel, closure: &Closure, samples: usize
 }
 
 /// The level-2 loops on `lp`: the intervals of `ψ` where the `P3` discriminant is positive, between the
-/// roots found by the periodic finder, or the whole circle twice.
-fn spins(sweep: &Sweep, lp: &Rssr, samples: usize, xs: &mut Vec<f64>) -> Vec<Spin> {
+/// roots found by the periodic finder, or the whole circle twice. Sampled more densely around the level-1
+/// foci in `foci`; the places where the discriminant comes close to zero without vanishing (the level-2
+/// loop nearly pinches) are added to them.
+fn spins(sweep: &Sweep, lp: &Rssr, samples: usize, foci: &mut Vec<Focus>, xs: &mut Vec<f64>) -> Vec<Spin> {
+    let cell = std::f64::consts::TAU / samples as f64;
+    let near: Vec<Focus> = foci.iter().copied().filter(|f| f.w < 2.0 * cell).collect();
+    let mut minima = Vec::new();
     xs.clear();
     let mut disc = |psi: f64| sweep.frame(lp, psi).map(|fr| (fr.disc, fr.disc_d));
-    Periodic { eval: &mut disc, double_tol: 0.0 }.roots(0.0, samples, xs);
+    Periodic { eval: &mut disc, double_tol: 0.0 }.roots(0.0, samples, &near, Some(&mut minima), xs);
+    foci.extend(
+        minima
+            .iter()
+            .filter(|m| m.curvature > 0.0)
+            .map(|m| Focus { x: m.x, w: (2.0 * m.g / m.curvature).sqrt() }),
+    );
     let positive = |psi: f64| sweep.frame(lp, psi).is_some_and(|fr| fr.disc > 0.0);
     if xs.is_empty() {
         return if positive(0.0) {
@@ -162,7 +178,7 @@ mod tests {
                 if let (Some((_, d)), Some((lo, _)), Some((hi, _))) = (disc(x), disc(x - h), disc(x + h)) {
                     prop_assert!(close(d, (hi - lo) / (2.0 * h), 1e-6), "disc slope {d} vs {}", (hi - lo) / (2.0 * h));
                 }
-                for sp in spins(&sweep, lp, DEFAULT_SAMPLES, &mut xs) {
+                for sp in spins(&sweep, lp, DEFAULT_SAMPLES, &mut Vec::new(), &mut xs) {
                     let f = |t: f64| sweep.residual(lp, &sp, t).map(|(f, d, _)| (f, d));
                     if let (Some((_, d)), Some((lo, _)), Some((hi, _))) = (f(x), f(x - h), f(x + h)) {
                         prop_assert!(close(d, (hi - lo) / (2.0 * h), 1e-6), "f slope {d} vs {}", (hi - lo) / (2.0 * h));

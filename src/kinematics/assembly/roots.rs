@@ -110,6 +110,26 @@ struct Sample {
     d: f64,
 }
 
+/// Samples added around a focus, spread over `±FOCUS_REACH` focus widths.
+pub(super) const FOCUS_SAMPLES: usize = 16;
+const FOCUS_REACH: f64 = 4.0;
+
+/// A place where the function may turn sharply (a parameter where the loop nearly pinches) and the width
+/// of the turn.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Focus {
+    pub x: f64,
+    pub w: f64,
+}
+
+/// A positive local minimum of a function: where, its value, its curvature.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Minimum {
+    pub x: f64,
+    pub g: f64,
+    pub curvature: f64,
+}
+
 /// How many times a suspicious cell is halved at most.
 const MAX_DEPTH: usize = 6;
 
@@ -161,22 +181,73 @@ impl<F: FnMut(f64) -> Option<(f64, f64)>> Periodic<'_, F> {
         (self.eval)(x).filter(|(g, d)| g.is_finite() && d.is_finite()).map(|(g, d)| Sample { x, g, d })
     }
 
-    /// Every root on `[x0, x0 + 2π)` from `n` samples, each pushed once to `out`, ascending.
-    pub fn roots(&mut self, x0: f64, n: usize, out: &mut Vec<f64>) {
-        let step = std::f64::consts::TAU / n as f64;
-        let first = self.sample(x0);
+    /// Every root on `[x0, x0 + 2π)` from `n` samples, and [`FOCUS_SAMPLES`] more around each focus, each
+    /// root pushed once to `out`, ascending. With `minima`, every positive local minimum of `g` between two
+    /// samples is located and pushed too.
+    pub fn roots(
+        &mut self,
+        x0: f64,
+        n: usize,
+        foci: &[Focus],
+        mut minima: Option<&mut Vec<Minimum>>,
+        out: &mut Vec<f64>,
+    ) {
+        let tau = std::f64::consts::TAU;
+        let step = tau / n as f64;
+        let mut xs: Vec<f64> = (0..n).map(|k| x0 + step * k as f64).collect();
+        for f in foci {
+            for k in 0..FOCUS_SAMPLES {
+                let u = (k as f64 + 0.5) / FOCUS_SAMPLES as f64 * 2.0 - 1.0;
+                xs.push(x0 + (f.x + FOCUS_REACH * f.w * u - x0).rem_euclid(tau));
+            }
+        }
+        if !foci.is_empty() {
+            xs.sort_by(f64::total_cmp);
+            xs.dedup_by(|b, a| *b - *a <= 1e-12);
+        }
+        let first = self.sample(xs[0]);
         let mut prev = first;
-        for k in 1..=n {
-            let cur = if k == n {
-                first.map(|s| Sample { x: x0 + std::f64::consts::TAU, ..s })
-            } else {
-                self.sample(x0 + step * k as f64)
+        for k in 1..=xs.len() {
+            let cur = match xs.get(k) {
+                Some(&x) => self.sample(x),
+                None => first.map(|s| Sample { x: s.x + tau, ..s }),
             };
             if let (Some(a), Some(b)) = (prev, cur) {
+                if let Some(m) = minima.as_deref_mut()
+                    && a.g > 0.0
+                    && b.g > 0.0
+                    && a.d < 0.0
+                    && b.d > 0.0
+                {
+                    m.push(self.locate_minimum(a, b));
+                }
                 self.cell(a, b, 0, out);
             }
             prev = cur;
         }
+    }
+
+    /// The minimum of a positive `g` between `a` (falling) and `b` (rising), from the slope's sign change,
+    /// and the curvature there.
+    fn locate_minimum(&mut self, a: Sample, b: Sample) -> Minimum {
+        let (mut lo, mut hi) = (a, b);
+        for it in 0..40 {
+            let mut x = lo.x - lo.d * (hi.x - lo.x) / (hi.d - lo.d);
+            if !(x > lo.x && x < hi.x) || it % 3 == 2 {
+                x = 0.5 * (lo.x + hi.x);
+            }
+            let Some(m) = self.sample(x) else { break };
+            if m.d < 0.0 {
+                lo = m;
+            } else {
+                hi = m;
+            }
+            if hi.x - lo.x <= 1e-9 * (1.0 + lo.x.abs()) {
+                break;
+            }
+        }
+        let best = if lo.g < hi.g { lo } else { hi };
+        Minimum { x: best.x, g: best.g, curvature: (hi.d - lo.d) / (hi.x - lo.x) }
     }
 
     fn cell(&mut self, a: Sample, b: Sample, depth: usize, out: &mut Vec<f64>) {
@@ -331,7 +402,7 @@ mod tests {
         // cos(x) − 0.999999 has two roots 2.8e-3 apart around 0; 16 samples, cell 0.39.
         let mut eval = |x: f64| Some((x.cos() - 0.999_999, -x.sin()));
         let mut out = Vec::new();
-        Periodic { eval: &mut eval, double_tol: 0.0 }.roots(-1.0, 16, &mut out);
+        Periodic { eval: &mut eval, double_tol: 0.0 }.roots(-1.0, 16, &[], None, &mut out);
         assert_eq!(out.len(), 2, "{out:?}");
         for x in out {
             assert!((x.cos() - 0.999_999).abs() < 1e-15);
