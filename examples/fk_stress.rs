@@ -1,8 +1,8 @@
-//! Stress run of the all-modes sweep, too slow for CI: random poses far from the workspace (platform below or
-//! at the base, tilted by up to 0.8 rad) or in the sampling region, every locked pair. For each pose it checks
-//! that the true pose is among the modes, that no mode is reported twice, and compares the modes with a
-//! sweep on a grid `refine` times finer (a mode only one of the two finds is printed, with the pose to
-//! reproduce it).
+//! Stress run of the all-modes sweep, too slow for CI: random poses far from the workspace (platform below
+//! or at the base, tilted by up to 0.8 rad) or in the sampling region, every locked pair. For each pose it
+//! checks that the true pose is among the modes, that no mode is reported twice, and compares the modes with
+//! a sweep with `refine` times the samples per loop and, optionally, a multistart Newton (a mode only one of
+//! them finds is printed, with the pose to reproduce it).
 //!
 //! `cargo run --release --example fk_stress -- [poses per pair] [seed] [far|region|far-singular] [refine]
 //! [samples] [multistart]` (`samples`: per loop of the sweep under test, default [`DEFAULT_SAMPLES`];
@@ -19,8 +19,8 @@ use rbrps::kinematics::{
 use rbrps::model::RobotModel;
 use rbrps::roadmap::SamplingBox;
 
-/// Far from the workspace: the box of the far-beyond property test (platform below or at the base, tilted by up
-/// to 0.8 rad).
+/// Far from the workspace: the box of the far-beyond property test (platform below or at the base, tilted
+/// by up to 0.8 rad).
 const FAR: SamplingBox = SamplingBox { centre: [0.0; 6], half_width: [0.15, 0.15, 0.4, 0.8, 0.8, 1.5] };
 
 /// The filters of the far-beyond property test: a leg plane exists, not next to a singularity.
@@ -56,14 +56,80 @@ fn multistart(m: &RobotModel, closure: &Closure, starts: usize, seed: u64) -> Ve
     found
 }
 
+/// What the checks of one pose or many found.
 #[derive(Default)]
 struct Tally {
     cases: usize,
     modes: usize,
     true_missed: usize,
     twice: usize,
-    missed_vs_fine: usize,
-    extra_vs_fine: usize,
+    missed: usize,
+    extra: usize,
+}
+
+impl Tally {
+    fn add(mut self, o: Tally) -> Tally {
+        self.cases += o.cases;
+        self.modes += o.modes;
+        self.true_missed += o.true_missed;
+        self.twice += o.twice;
+        self.missed += o.missed;
+        self.extra += o.extra;
+        self
+    }
+
+    fn line(&self, what: &str) -> String {
+        format!(
+            "{what}: {} poses, {} modes, true pose missed {}, reported twice {}, modes missed (finer sweep \
+             or multistart) {}, extra (vs finer sweep) {}",
+            self.cases, self.modes, self.true_missed, self.twice, self.missed, self.extra
+        )
+    }
+}
+
+/// How one pose is checked.
+struct Check {
+    samples: usize,
+    refine: usize,
+    starts: usize,
+}
+
+impl Check {
+    /// The checks of one pose; prints every miss with the poses to reproduce it.
+    fn pose(&self, m: &RobotModel, pair: LockedPair, p: &Pose) -> Tally {
+        let length = m.characteristic_length();
+        let close = |a: &Pose, b: &Pose| a.distance(b, length) < 1e-7;
+        let closure = closure_at(m, p, pair);
+        let modes = assembly_modes_with(m, &closure, self.samples);
+        let found = modes.iter().any(|x| close(&x.pose, p));
+        let twice = modes.iter().enumerate().any(|(a, x)| modes[..a].iter().any(|y| close(&x.pose, &y.pose)));
+        let mut t =
+            Tally { cases: 1, modes: modes.len(), true_missed: usize::from(!found), ..Tally::default() };
+        t.twice = usize::from(twice);
+        let report = |what: &str, q: &Pose| {
+            println!("  {what} {:?}: inv_cond {:.2e}", q.to_array(), singularity(m, q, pair).inv_cond);
+        };
+        if self.refine > 1 {
+            let fine = assembly_modes_with(m, &closure, self.samples * self.refine);
+            for f in fine.iter().filter(|f| !modes.iter().any(|x| close(&x.pose, &f.pose))) {
+                t.missed += 1;
+                report("missed mode (finer sweep)", &f.pose);
+            }
+            t.extra = modes.iter().filter(|x| !fine.iter().any(|f| close(&x.pose, &f.pose))).count();
+        }
+        if self.starts > 0 {
+            for b in multistart(m, &closure, self.starts, p.translation.x.to_bits()) {
+                if !modes.iter().any(|x| close(&x.pose, &b)) {
+                    t.missed += 1;
+                    report("missed mode (multistart)", &b);
+                }
+            }
+        }
+        if !found || twice || t.missed > 0 || t.extra > 0 {
+            println!("pair {pair}: {} modes at {:?}: {}", modes.len(), p.to_array(), t.line("this pose"));
+        }
+        t
+    }
 }
 
 fn main() {
@@ -72,12 +138,13 @@ fn main() {
     let seed: u64 = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(1);
     let far = args.get(3).is_none_or(|a| a != "region");
     let filter_singular = args.get(3).is_none_or(|a| a != "far-singular");
-    let refine: usize = args.get(4).and_then(|a| a.parse().ok()).unwrap_or(8);
-    let samples: usize = args.get(5).and_then(|a| a.parse().ok()).unwrap_or(DEFAULT_SAMPLES);
-    let starts: usize = args.get(6).and_then(|a| a.parse().ok()).unwrap_or(0);
+    let check = Check {
+        refine: args.get(4).and_then(|a| a.parse().ok()).unwrap_or(8),
+        samples: args.get(5).and_then(|a| a.parse().ok()).unwrap_or(DEFAULT_SAMPLES),
+        starts: args.get(6).and_then(|a| a.parse().ok()).unwrap_or(0),
+    };
     let m = RobotModel::builtin();
     let region = SamplingBox::paper(&m);
-    let length = m.characteristic_length();
     let mut total = Tally::default();
     for (k, pair) in LockedPair::ALL.into_iter().enumerate() {
         let mut rng = StdRng::seed_from_u64(seed * 1000 + k as u64);
@@ -88,74 +155,9 @@ fn main() {
                 poses.push(p);
             }
         }
-        let results: Vec<(usize, bool, bool, usize, usize)> = poses
-            .par_iter()
-            .map(|p| {
-                let closure = closure_at(&m, p, pair);
-                let modes = assembly_modes_with(&m, &closure, samples);
-                let close = |a: &Pose, b: &Pose| a.distance(b, length) < 1e-7;
-                let found = modes.iter().any(|x| close(&x.pose, p));
-                let twice = modes.iter().enumerate().any(|(a, x)| modes[..a].iter().any(|y| close(&x.pose, &y.pose)));
-                let (mut missed, mut extra) = (0, 0);
-                if refine > 1 {
-                    let fine = assembly_modes_with(&m, &closure, samples * refine);
-                    for f in fine.iter().filter(|f| !modes.iter().any(|x| close(&x.pose, &f.pose))) {
-                        missed += 1;
-                        let nearest = fine
-                            .iter()
-                            .map(|g| g.pose.distance(&f.pose, length))
-                            .filter(|&d| d > 1e-7)
-                            .fold(f64::INFINITY, f64::min);
-                        println!(
-                            "  missed mode {:?}: inv_cond {:.2e}, nearest other mode {nearest:.2e}",
-                            f.pose.to_array(),
-                            singularity(&m, &f.pose, pair).inv_cond
-                        );
-                    }
-                    extra = modes.iter().filter(|x| !fine.iter().any(|f| close(&x.pose, &f.pose))).count();
-                }
-                if starts > 0 {
-                    for b in multistart(&m, &closure, starts, p.translation.x.to_bits()) {
-                        if !modes.iter().any(|x| close(&x.pose, &b)) {
-                            missed += 1;
-                            println!("  multistart found {:?}", b.to_array());
-                        }
-                    }
-                }
-                if !found || twice || missed > 0 || extra > 0 {
-                    println!(
-                        "pair {pair}: true pose found {found}, twice {twice}, missed vs fine {missed}, extra vs fine \
-                         {extra}, {} modes: {:?}",
-                        modes.len(),
-                        p.to_array()
-                    );
-                }
-                (modes.len(), found, twice, missed, extra)
-            })
-            .collect();
-        let mut t = Tally::default();
-        for (count, found, twice, missed, extra) in results {
-            t.cases += 1;
-            t.modes += count;
-            t.true_missed += usize::from(!found);
-            t.twice += usize::from(twice);
-            t.missed_vs_fine += missed;
-            t.extra_vs_fine += extra;
-        }
-        println!(
-            "pair {pair}: {} poses, {} modes, true pose missed {}, reported twice {}, modes missed vs {}x grid or \
-             multistart {}, extra {}",
-            t.cases, t.modes, t.true_missed, t.twice, refine, t.missed_vs_fine, t.extra_vs_fine
-        );
-        total.cases += t.cases;
-        total.modes += t.modes;
-        total.true_missed += t.true_missed;
-        total.twice += t.twice;
-        total.missed_vs_fine += t.missed_vs_fine;
-        total.extra_vs_fine += t.extra_vs_fine;
+        let t = poses.par_iter().map(|p| check.pose(&m, pair, p)).reduce(Tally::default, Tally::add);
+        println!("{}", t.line(&format!("pair {pair}")));
+        total = total.add(t);
     }
-    println!(
-        "all: {} poses, {} modes, true pose missed {}, reported twice {}, modes missed vs fine grid {}, extra {}",
-        total.cases, total.modes, total.true_missed, total.twice, total.missed_vs_fine, total.extra_vs_fine
-    );
+    println!("{}", total.line("all"));
 }

@@ -74,21 +74,24 @@ proptest! {
         check_modes(builtin(), &p, pair)?;
     }
 
-    /// Every mode, not only the true pose: the default sweep finds what one on a grid 8 times finer finds.
+    /// Every mode, not only the true pose: the default sweep finds what one with 8 times the samples per loop
+    /// finds, and so does one with a quarter of them (the margin the default keeps).
     #[test]
-    fn far_modes_agree_with_a_finer_sweep(pose in far_pose(), pair in any_pair()) {
+    fn far_modes_agree_with_finer_and_coarser_sweeps(pose in far_pose(), pair in any_pair()) {
         let m = builtin();
         let p = Pose::from_array(pose);
         prop_assume!(rbrps::kinematics::singularity(m, &p, pair).inv_cond > 1e-3);
         let closure = closure_at(m, &p, pair);
         let modes = assembly_modes(m, &closure);
-        let fine = assembly_modes_with(m, &closure, 8 * DEFAULT_SAMPLES);
         let length = m.characteristic_length();
-        for f in &fine {
-            prop_assert!(modes.iter().any(|x| x.pose.distance(&f.pose, length) < 1e-7),
-                "the finer sweep found a mode the default missed: {:?}", f.pose.to_array());
+        for (what, samples) in [("finer", 8 * DEFAULT_SAMPLES), ("coarser", DEFAULT_SAMPLES / 4)] {
+            let other = assembly_modes_with(m, &closure, samples);
+            for o in &other {
+                prop_assert!(modes.iter().any(|x| x.pose.distance(&o.pose, length) < 1e-7),
+                    "the {what} sweep found a mode the default missed: {:?}", o.pose.to_array());
+            }
+            prop_assert_eq!(modes.len(), other.len(), "{} sweep", what);
         }
-        prop_assert_eq!(modes.len(), fine.len());
     }
 }
 

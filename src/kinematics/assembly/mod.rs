@@ -1,14 +1,14 @@
 //! Every assembly mode: all real poses of the 2RS-2US structure (paper §II-A) for given lengths, locked
 //! pair and locked `phi`.
 //!
-//! Method. Held by legs 1, 2 (the locked pair) and 3 the platform has one degree of freedom: its motion is a
-//! set of closed curves, and the assembly modes are the points of those curves where leg 4 has its length,
-//! the roots of `f = |P4 − A4| − d4` along them. The curves are followed with the paper's closed-form
-//! sub-problems (eqs. 1–9, module `chain`): `θ1` puts `P1` on its circle, the RSSR closure (eq. 1) gives two `P2`
-//! (a square root), the rotation about `P1P2` that puts `P3` on its sphere (eq. 2) two platforms (another).
-//! Where a discriminant vanishes (a branch end, where a plain sweep over `θ1` sees `f` turn like a square
-//! root) the two signs are joined into one loop by running the parameter as `x = m − h·cos χ`, so that `f`
-//! is smooth and 2π-periodic on every loop and no loop has an end:
+//! Method. Held by legs 1, 2 (the locked pair) and 3 the platform has one degree of freedom: its motion is
+//! a set of closed curves, and the assembly modes are the points of those curves where leg 4 has its
+//! length, the roots of `f = |P4 − A4| − d4` along them. The curves are followed with the paper's
+//! closed-form sub-problems (eqs. 1–9, module `chain`): `θ1` puts `P1` on its circle, the RSSR closure
+//! (eq. 1) gives two `P2` (a square root), the rotation about `P1P2` that puts `P3` on its sphere (eq. 2)
+//! two platforms (another). Where a discriminant vanishes (a branch end, where a plain sweep over `θ1`
+//! sees `f` turn like a square root) the two signs are joined into one loop by running the parameter as
+//! `x = m − h·cos χ`, so that `f` is smooth and 2π-periodic on every loop and no loop has an end:
 //!  1. the RSSR discriminant is a trigonometric quadratic in `θ1`: its zeros, which delimit the level-1
 //!     loops, are the real roots of a quartic, found exactly (no sampling);
 //!  2. the `P3` discriminant along each level-1 loop is sampled ([`DEFAULT_SAMPLES`] per loop, value and
@@ -16,19 +16,29 @@
 //!  3. `f` along each level-2 loop, with the same finder. Every root is polished by the 6×6 Newton of
 //!     [`super::fk`] and duplicates are merged.
 //!
-//! The periodic finder (module `roots`) brackets the sign changes between samples and refines them by Newton's
-//! method safeguarded by bisection. A cell is left alone only when its end values and slopes exclude a root
-//! (or a second and third one, for a sign change) under a curvature bound — twice the curvature of the
-//! cubic Hermite interpolant; otherwise it is halved, up to six times, and where the slopes show a minimum
-//! of `|g|` inside, the minimum is located. So a close pair of roots inside one cell, or a short loop
-//! between two samples, is found. About 560 evaluations per solve on the built-in robot.
+//! Where a loop nearly pinches — a discriminant comes close to zero without vanishing, the curve passes
+//! next to a singular point of the one-degree-of-freedom motion — the motion is fast there and `f` turns
+//! sharply over a width of about `√(2·D_min/D'')`. Those places are known before the next level is
+//! sampled: exactly for the RSSR discriminant (the minimum of the quadratic left when the quartic is
+//! divided by the loop's two roots, or the critical points of a discriminant that never vanishes, a second
+//! quartic), from the located positive minima for the `P3` discriminant. Where such a width is below two
+//! cells, 16 more samples are spread over ±4 widths around it.
+//!
+//! The periodic finder (module `roots`) brackets the sign changes between samples and refines them by
+//! Newton's method safeguarded by bisection. A cell is left alone only when its end values and slopes
+//! exclude a root (or a second and third one, for a sign change) under a curvature bound — twice the
+//! curvature of the cubic Hermite interpolant; otherwise it is halved, up to six times, and where the
+//! slopes show a minimum of `|g|` inside, the minimum is located. So a close pair of roots inside one cell,
+//! or a short loop between two samples, is found.
 //!
 //! Limits. The curvature bound is estimated from the samples, not proven: a feature of `f` much narrower
-//! than a cell (1/96 of a loop) that leaves no trace in the values and slopes at the cell's ends could still
-//! hide a pair of roots; none was seen in the stress runs of `examples/fk_stress.rs` (README). Next to a
-//! singularity two modes nearly coincide (a double root is a singular configuration): a pair whose `|f|`
-//! dips through zero by less than 1e-10 m may be reported once. Where the chain itself is degenerate (the
-//! `P1P2` axis through `A2`, an RSSR discriminant vanishing twice in one place) samples are dropped.
+//! than a cell (1/96 of a loop) that neither comes from a near-pinch nor leaves a trace in the values and
+//! slopes at the cell's ends could still hide a pair of roots. None was seen in the stress runs of
+//! `examples/fk_stress.rs` (README): with 12 samples per loop instead of 96 no mode was missed in 48,000
+//! far poses. Next to a singularity two modes nearly coincide (a double root is a singular configuration):
+//! a pair whose `|f|` dips through zero by less than 1e-10 m may be reported once. Where the chain itself
+//! is degenerate (the `P1P2` axis through `A2`, an RSSR discriminant vanishing twice in one place) samples
+//! are dropped.
 
 mod chain;
 mod roots;
@@ -176,12 +186,14 @@ mod tests {
             for lp in &rssr {
                 let disc = |t: f64| sweep.frame(lp, t).map(|fr| (fr.disc, fr.disc_d));
                 if let (Some((_, d)), Some((lo, _)), Some((hi, _))) = (disc(x), disc(x - h), disc(x + h)) {
-                    prop_assert!(close(d, (hi - lo) / (2.0 * h), 1e-6), "disc slope {d} vs {}", (hi - lo) / (2.0 * h));
+                    let num = (hi - lo) / (2.0 * h);
+                    prop_assert!(close(d, num, 1e-6), "disc slope {d} vs {num}");
                 }
                 for sp in spins(&sweep, lp, DEFAULT_SAMPLES, &mut Vec::new(), &mut xs) {
                     let f = |t: f64| sweep.residual(lp, &sp, t).map(|(f, d, _)| (f, d));
                     if let (Some((_, d)), Some((lo, _)), Some((hi, _))) = (f(x), f(x - h), f(x + h)) {
-                        prop_assert!(close(d, (hi - lo) / (2.0 * h), 1e-6), "f slope {d} vs {}", (hi - lo) / (2.0 * h));
+                        let num = (hi - lo) / (2.0 * h);
+                        prop_assert!(close(d, num, 1e-6), "f slope {d} vs {num}");
                     }
                 }
             }
