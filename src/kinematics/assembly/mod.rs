@@ -84,7 +84,8 @@ pub fn assembly_modes_with(model: &RobotModel, closure: &Closure, samples: usize
             chi_foci.extend(psi_foci.iter().flat_map(|f| sp.foci(f)).filter(|f| f.w < 2.0 * cell));
             xs.clear();
             let mut f = |chi: f64| sweep.residual(lp, &sp, chi).map(|(f, d, _)| (f, d));
-            Periodic { eval: &mut f, double_tol: 1e-10 }.roots(0.0, samples, &chi_foci, None, &mut xs);
+            Periodic { eval: &mut f, double_tol: 1e-10, minima: None }
+                .roots(0.0, samples, &chi_foci, &mut xs);
             candidates.extend(
                 xs.iter().filter_map(|&chi| sweep.residual(lp, &sp, chi)).map(|(_, _, p)| sweep.pose(&p)),
             );
@@ -103,7 +104,7 @@ fn spins(sweep: &Sweep, lp: &Rssr, samples: usize, foci: &mut Vec<Focus>, xs: &m
     let mut minima = Vec::new();
     xs.clear();
     let mut disc = |psi: f64| sweep.frame(lp, psi).map(|fr| (fr.disc, fr.disc_d));
-    Periodic { eval: &mut disc, double_tol: 0.0 }.roots(0.0, samples, &near, Some(&mut minima), xs);
+    Periodic { eval: &mut disc, double_tol: 0.0, minima: Some(&mut minima) }.roots(0.0, samples, &near, xs);
     foci.extend(
         minima
             .iter()

@@ -174,6 +174,9 @@ pub(super) struct Periodic<'a, F: FnMut(f64) -> Option<(f64, f64)>> {
     pub eval: &'a mut F,
     /// `|g|` below this at a minimum of `|g|` counts as a double root (0: never).
     pub double_tol: f64,
+    /// Where given, every positive local minimum of `g` that the search meets (between two samples, or two
+    /// halves of a cell) is located and pushed here.
+    pub minima: Option<&'a mut Vec<Minimum>>,
 }
 
 impl<F: FnMut(f64) -> Option<(f64, f64)>> Periodic<'_, F> {
@@ -182,16 +185,8 @@ impl<F: FnMut(f64) -> Option<(f64, f64)>> Periodic<'_, F> {
     }
 
     /// Every root on `[x0, x0 + 2π)` from `n` samples, and [`FOCUS_SAMPLES`] more around each focus, each
-    /// root pushed once to `out`, ascending. With `minima`, every positive local minimum of `g` between two
-    /// samples is located and pushed too.
-    pub fn roots(
-        &mut self,
-        x0: f64,
-        n: usize,
-        foci: &[Focus],
-        mut minima: Option<&mut Vec<Minimum>>,
-        out: &mut Vec<f64>,
-    ) {
+    /// root pushed once to `out`, ascending.
+    pub fn roots(&mut self, x0: f64, n: usize, foci: &[Focus], out: &mut Vec<f64>) {
         let tau = std::f64::consts::TAU;
         let step = tau / n as f64;
         let mut xs: Vec<f64> = (0..n).map(|k| x0 + step * k as f64).collect();
@@ -213,14 +208,6 @@ impl<F: FnMut(f64) -> Option<(f64, f64)>> Periodic<'_, F> {
                 None => first.map(|s| Sample { x: s.x + tau, ..s }),
             };
             if let (Some(a), Some(b)) = (prev, cur) {
-                if let Some(m) = minima.as_deref_mut()
-                    && a.g > 0.0
-                    && b.g > 0.0
-                    && a.d < 0.0
-                    && b.d > 0.0
-                {
-                    m.push(self.locate_minimum(a, b));
-                }
                 self.cell(a, b, 0, out);
             }
             prev = cur;
@@ -270,6 +257,14 @@ impl<F: FnMut(f64) -> Option<(f64, f64)>> Periodic<'_, F> {
         // Same sign: make g positive at both ends.
         let s = a.g.signum();
         let (ga, da, gb, db) = (s * a.g, s * a.d, s * b.g, s * b.d);
+        if s > 0.0 && da < 0.0 && db > 0.0 && self.minima.is_some() {
+            let m = self.locate_minimum(a, b);
+            if m.g > 0.0 {
+                // Positive at the minimum: no root in the cell either.
+                self.minima.as_deref_mut().into_iter().for_each(|list| list.push(m));
+                return;
+            }
+        }
         if root_free(ga, da, gb, db, b.x - a.x) {
             return;
         }
@@ -402,7 +397,7 @@ mod tests {
         // cos(x) − 0.999999 has two roots 2.8e-3 apart around 0; 16 samples, cell 0.39.
         let mut eval = |x: f64| Some((x.cos() - 0.999_999, -x.sin()));
         let mut out = Vec::new();
-        Periodic { eval: &mut eval, double_tol: 0.0 }.roots(-1.0, 16, &[], None, &mut out);
+        Periodic { eval: &mut eval, double_tol: 0.0, minima: None }.roots(-1.0, 16, &[], &mut out);
         assert_eq!(out.len(), 2, "{out:?}");
         for x in out {
             assert!((x.cos() - 0.999_999).abs() < 1e-15);
