@@ -34,7 +34,7 @@
 //! Limits. The curvature bound is estimated from the samples, not proven: a feature of `f` much narrower
 //! than a cell (1/96 of a loop) that neither comes from a near-pinch nor leaves a trace in the values and
 //! slopes at the cell's ends could still hide a pair of roots. None was seen in the stress runs of
-//! `examples/fk_stress.rs` (README): with 12 samples per loop instead of 96 no mode was missed in 48,000
+//! `examples/fk_stress.rs` (README): with 12 samples per loop instead of 96 no mode was missed in 96,000
 //! far poses. Next to a singularity two modes nearly coincide (a double root is a singular configuration):
 //! a pair whose `|f|` dips through zero by less than 1e-10 m may be reported once. Where the chain itself
 //! is degenerate (the `P1P2` axis through `A2`, an RSSR discriminant vanishing twice in one place) samples
