@@ -12,7 +12,9 @@
 //! in `tan(φ/2)` and found exactly; the loop runs in that tangent and the quartic is divided by the
 //! interval's two roots, so the root is exact too. Level 2: the `P3` discriminant along a level-1 loop has
 //! no closed form; its zeros come from the periodic root finder and the loop runs in the level-1 parameter.
-//! Where a discriminant never vanishes the loop is the parameter's own circle, one per sign.
+//! Where a discriminant never vanishes the loop is the parameter's own circle, one per sign. Where the
+//! RSSR discriminant comes close to zero inside a loop without vanishing (the loop nearly pinches and `P2`
+//! swings fast) the place and width are known in closed form too ([`Sweep::rssr_foci`]).
 
 use super::roots::{Focus, Roots, horner, poly_roots};
 use crate::kinematics::Pose;

@@ -2,13 +2,17 @@
 //! between the roots of its derivative (exact up to rounding: no sampling), and every root of a smooth
 //! 2π-periodic function from samples of its value and slope.
 //!
-//! The periodic finder brackets sign changes between samples and refines them by Newton's method safeguarded
-//! by bisection. A cell without a sign change is searched where two roots may hide in it: where the slopes
-//! at its ends show that `|g|` has a minimum inside (the minimum is located from the slope's sign change; if
-//! `g` changes sign there, both roots are bracketed), and where the tangent at one end reaches zero within
-//! the cell (a sharp turn: the cell is halved, a few levels deep). What it does not see: two roots inside a
-//! cell where neither test fires, i.e. `g` turning twice within one cell with both ends' tangents pointing
-//! away from zero — a feature far finer than the sampling.
+//! The periodic finder samples uniformly, plus [`FOCUS_SAMPLES`] around each focus the caller names (where
+//! it knows the function turns sharply). It brackets sign changes between samples and refines them by
+//! Newton's method safeguarded by bisection. A cell is left alone only when its end values and slopes
+//! exclude a root — or, for a sign change, a second and third one — under a curvature bound
+//! (`CURVATURE_MARGIN` times the largest of the cubic Hermite interpolant's end curvatures and the mean
+//! one); otherwise it is halved, up to `MAX_DEPTH` times, and where the slopes show a minimum of `|g|`
+//! inside, the minimum is located from the slope's sign change (both roots are bracketed if `g` changes
+//! sign there). On request it also reports the positive minima of `g` it locates (the caller's next foci).
+//!
+//! What it does not see: a pair of roots in a cell whose end samples, under that bound, say there is none —
+//! a turn of `g` much sharper than anything the values and slopes at the cell's ends show.
 
 /// Up to four real roots, ascending.
 #[derive(Debug, Clone, Copy, Default)]
