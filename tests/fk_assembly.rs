@@ -232,3 +232,79 @@ fn showcase_has_its_modes() {
     let brute = multistart(&m, &closure, 6000, &mut StdRng::seed_from_u64(3));
     assert!(brute.len() <= 16 && brute.iter().all(|b| modes.iter().any(|x| x.pose.distance(b, 0.1) < 1e-6)));
 }
+
+/// Far poses where earlier versions of the sweep lost modes: a P3 branch piece shorter than a cell next to an
+/// RSSR branch end, three roots in one cell next to a near-pinch of the RSSR loop, a near-pinch of a P3 loop
+/// between a minimum and a maximum of its discriminant, a close pair inside one cell. Even with an eighth of
+/// the samples the sweep finds what one with 8 times the default finds.
+#[test]
+fn hard_far_cases_keep_their_modes() {
+    let cases = [
+        (
+            3,
+            [
+                0.0636768465104099,
+                -0.0320896982896034,
+                0.3188950465315633,
+                -0.3056119754030306,
+                0.275238531206655,
+                -0.0216733381166518,
+            ],
+        ),
+        (
+            4,
+            [
+                -0.0272782346646516,
+                -0.1271753150603146,
+                -0.0413314108816493,
+                0.3556589519741074,
+                0.5798530350949758,
+                -1.0586780789257448,
+            ],
+        ),
+        (
+            0,
+            [
+                -0.1478794718215665,
+                -0.0509324722504048,
+                0.1338943088539677,
+                0.2037852938013447,
+                0.2989047761427828,
+                -0.7203029306866953,
+            ],
+        ),
+        (
+            2,
+            [
+                -0.0193794022038664,
+                -0.1209335602358808,
+                -0.2353689590498274,
+                0.2434126745374698,
+                -0.6536729980738226,
+                1.259670475819127,
+            ],
+        ),
+    ];
+    let m = builtin();
+    let length = m.characteristic_length();
+    for (pair, pose) in cases {
+        let p = Pose::from_array(pose);
+        let closure = closure_at(m, &p, LockedPair::ALL[pair]);
+        let fine = assembly_modes_with(m, &closure, 8 * DEFAULT_SAMPLES);
+        assert!(
+            fine.iter().any(|f| f.pose.distance(&p, length) < 1e-7),
+            "pair {pair}: the true pose is missing"
+        );
+        for samples in [DEFAULT_SAMPLES, DEFAULT_SAMPLES / 8] {
+            let modes = assembly_modes_with(m, &closure, samples);
+            assert_eq!(modes.len(), fine.len(), "pair {pair}, {samples} samples per loop");
+            for f in &fine {
+                assert!(
+                    modes.iter().any(|x| x.pose.distance(&f.pose, length) < 1e-7),
+                    "pair {pair}, {samples} samples per loop: missed {:?}",
+                    f.pose.to_array()
+                );
+            }
+        }
+    }
+}
