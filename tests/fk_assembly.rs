@@ -4,7 +4,8 @@ use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 use proptest::prelude::*;
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 use rbrps::kinematics::{
-    Closure, LockedPair, MAX_MODES, NewtonOptions, Pose, assembly_modes, closure_at, inverse_position,
+    Closure, DEFAULT_SAMPLES, LockedPair, MAX_MODES, NewtonOptions, Pose, assembly_modes,
+    assembly_modes_with, closure_at, inverse_position,
 };
 use rbrps::model::RobotModel;
 
@@ -59,15 +60,7 @@ proptest! {
 }
 
 proptest! {
-    // Far from the workspace the sweep still misses about one pose in 8,000 (two roots inside one grid
-    // cell next to a branch end; README, "Forward kinematics"): a fixed seed keeps this test deterministic
-    // while that case is open, instead of failing one CI run in twenty.
-    #![proptest_config(ProptestConfig {
-        cases: 400,
-        rng_seed: proptest::test_runner::RngSeed::Fixed(20261213),
-        failure_persistence: None,
-        ..ProptestConfig::default()
-    })]
+    #![proptest_config(ProptestConfig::with_cases(400))]
 
     #[test]
     fn true_pose_is_among_the_modes_far_beyond(pose in far_pose(), pair in any_pair()) {
@@ -81,6 +74,25 @@ proptest! {
         check_modes(builtin(), &p, pair)?;
     }
 
+    /// Every mode, not only the true pose: the default sweep finds what one with 8 times the samples per loop
+    /// finds, and so does one with a quarter of them (the margin the default keeps).
+    #[test]
+    fn far_modes_agree_with_finer_and_coarser_sweeps(pose in far_pose(), pair in any_pair()) {
+        let m = builtin();
+        let p = Pose::from_array(pose);
+        prop_assume!(rbrps::kinematics::singularity(m, &p, pair).inv_cond > 1e-3);
+        let closure = closure_at(m, &p, pair);
+        let modes = assembly_modes(m, &closure);
+        let length = m.characteristic_length();
+        for (what, samples) in [("finer", 8 * DEFAULT_SAMPLES), ("coarser", DEFAULT_SAMPLES / 4)] {
+            let other = assembly_modes_with(m, &closure, samples);
+            for o in &other {
+                prop_assert!(modes.iter().any(|x| x.pose.distance(&o.pose, length) < 1e-7),
+                    "the {what} sweep found a mode the default missed: {:?}", o.pose.to_array());
+            }
+            prop_assert_eq!(modes.len(), other.len(), "{} sweep", what);
+        }
+    }
 }
 
 proptest! {
@@ -219,4 +231,80 @@ fn showcase_has_its_modes() {
     // The brute force agrees.
     let brute = multistart(&m, &closure, 6000, &mut StdRng::seed_from_u64(3));
     assert!(brute.len() <= 16 && brute.iter().all(|b| modes.iter().any(|x| x.pose.distance(b, 0.1) < 1e-6)));
+}
+
+/// Far poses where earlier versions of the sweep lost modes: a P3 branch piece shorter than a cell next to an
+/// RSSR branch end, three roots in one cell next to a near-pinch of the RSSR loop, a near-pinch of a P3 loop
+/// between a minimum and a maximum of its discriminant, a close pair inside one cell. Even with an eighth of
+/// the samples the sweep finds what one with 8 times the default finds.
+#[test]
+fn hard_far_cases_keep_their_modes() {
+    let cases = [
+        (
+            3,
+            [
+                0.0636768465104099,
+                -0.0320896982896034,
+                0.3188950465315633,
+                -0.3056119754030306,
+                0.275238531206655,
+                -0.0216733381166518,
+            ],
+        ),
+        (
+            4,
+            [
+                -0.0272782346646516,
+                -0.1271753150603146,
+                -0.0413314108816493,
+                0.3556589519741074,
+                0.5798530350949758,
+                -1.0586780789257448,
+            ],
+        ),
+        (
+            0,
+            [
+                -0.1478794718215665,
+                -0.0509324722504048,
+                0.1338943088539677,
+                0.2037852938013447,
+                0.2989047761427828,
+                -0.7203029306866953,
+            ],
+        ),
+        (
+            2,
+            [
+                -0.0193794022038664,
+                -0.1209335602358808,
+                -0.2353689590498274,
+                0.2434126745374698,
+                -0.6536729980738226,
+                1.259670475819127,
+            ],
+        ),
+    ];
+    let m = builtin();
+    let length = m.characteristic_length();
+    for (pair, pose) in cases {
+        let p = Pose::from_array(pose);
+        let closure = closure_at(m, &p, LockedPair::ALL[pair]);
+        let fine = assembly_modes_with(m, &closure, 8 * DEFAULT_SAMPLES);
+        assert!(
+            fine.iter().any(|f| f.pose.distance(&p, length) < 1e-7),
+            "pair {pair}: the true pose is missing"
+        );
+        for samples in [DEFAULT_SAMPLES, DEFAULT_SAMPLES / 8] {
+            let modes = assembly_modes_with(m, &closure, samples);
+            assert_eq!(modes.len(), fine.len(), "pair {pair}, {samples} samples per loop");
+            for f in &fine {
+                assert!(
+                    modes.iter().any(|x| x.pose.distance(&f.pose, length) < 1e-7),
+                    "pair {pair}, {samples} samples per loop: missed {:?}",
+                    f.pose.to_array()
+                );
+            }
+        }
+    }
 }

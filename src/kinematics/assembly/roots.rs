@@ -1,0 +1,410 @@
+//! The two root finders of the all-modes sweep: the real roots of a polynomial of degree ≤ 4, isolated
+//! between the roots of its derivative (exact up to rounding: no sampling), and every root of a smooth
+//! 2π-periodic function from samples of its value and slope.
+//!
+//! The periodic finder samples uniformly, plus [`FOCUS_SAMPLES`] around each focus the caller names (where
+//! it knows the function turns sharply). It brackets sign changes between samples and refines them by
+//! Newton's method safeguarded by bisection. A cell is left alone only when its end values and slopes
+//! exclude a root — or, for a sign change, a second and third one — under a curvature bound
+//! (`CURVATURE_MARGIN` times the largest of the cubic Hermite interpolant's end curvatures and the mean
+//! one); otherwise it is halved, up to `MAX_DEPTH` times, and where the slopes show a minimum of `|g|`
+//! inside, the minimum is located from the slope's sign change (both roots are bracketed if `g` changes
+//! sign there). On request it also reports the positive minima of `g` it locates (the caller's next foci).
+//!
+//! What it does not see: a pair of roots in a cell whose end samples, under that bound, say there is none —
+//! a turn of `g` much sharper than anything the values and slopes at the cell's ends show.
+
+/// Up to four real roots, ascending.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct Roots {
+    pub xs: [f64; 4],
+    pub n: usize,
+}
+
+impl Roots {
+    fn push(&mut self, x: f64) {
+        if self.n < 4 {
+            self.xs[self.n] = x;
+            self.n += 1;
+        }
+    }
+
+    pub fn as_slice(&self) -> &[f64] {
+        &self.xs[..self.n]
+    }
+}
+
+/// `Σ c[k] x^k`.
+#[inline]
+pub(super) fn horner(c: &[f64], x: f64) -> f64 {
+    c.iter().rev().fold(0.0, |acc, &k| acc * x + k)
+}
+
+/// Real roots of `Σ c[k] x^k`, degree ≤ 4. Leading coefficients below `1e-13` of the largest are dropped (a
+/// root beyond `1e13` is not one the callers can use).
+pub(super) fn poly_roots(c: &[f64]) -> Roots {
+    let scale = c.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let mut deg = c.len().saturating_sub(1).min(4);
+    while deg > 0 && c[deg].abs() <= 1e-13 * scale {
+        deg -= 1;
+    }
+    let mut out = Roots::default();
+    if deg == 0 || !scale.is_finite() {
+        return out;
+    }
+    let c = &c[..=deg];
+    if deg == 1 {
+        out.push(-c[0] / c[1]);
+        return out;
+    }
+    let mut dc = [0.0; 4];
+    for k in 1..=deg {
+        dc[k - 1] = k as f64 * c[k];
+    }
+    let critical = poly_roots(&dc[..deg]);
+    let bound = 1.0 + c[..deg].iter().fold(0.0f64, |m, v| m.max((v / c[deg]).abs()));
+    let mut breaks = [0.0; 5];
+    let mut nb = 0;
+    breaks[nb] = -bound;
+    nb += 1;
+    for &x in critical.as_slice() {
+        if x > -bound && x < bound {
+            breaks[nb] = x;
+            nb += 1;
+        }
+    }
+    breaks[nb] = bound;
+    nb += 1;
+    for k in 0..nb - 1 {
+        let (lo, hi) = (breaks[k], breaks[k + 1]);
+        let (vlo, vhi) = (horner(c, lo), horner(c, hi));
+        if vlo == 0.0 && k > 0 {
+            out.push(lo); // a double root at a critical point
+        } else if vhi != 0.0 && (vlo < 0.0) != (vhi < 0.0) {
+            out.push(bisect_poly(c, lo, hi, vlo));
+        }
+    }
+    out
+}
+
+fn bisect_poly(c: &[f64], mut lo: f64, mut hi: f64, vlo: f64) -> f64 {
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if mid <= lo || mid >= hi {
+            break;
+        }
+        let v = horner(c, mid);
+        if v == 0.0 {
+            return mid;
+        }
+        if (v < 0.0) == (vlo < 0.0) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// A sample of a function: where, its value, its slope.
+#[derive(Debug, Clone, Copy)]
+struct Sample {
+    x: f64,
+    g: f64,
+    d: f64,
+}
+
+/// Samples added around a focus, spread over `±FOCUS_REACH` focus widths.
+pub(super) const FOCUS_SAMPLES: usize = 16;
+const FOCUS_REACH: f64 = 4.0;
+
+/// A place where the function may turn sharply (a parameter where the loop nearly pinches) and the width
+/// of the turn.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Focus {
+    pub x: f64,
+    pub w: f64,
+}
+
+/// A positive local minimum of a function: where, its value, its curvature.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Minimum {
+    pub x: f64,
+    pub g: f64,
+    pub curvature: f64,
+}
+
+/// How many times a suspicious cell is halved at most.
+const MAX_DEPTH: usize = 6;
+
+/// How much larger than the curvature the samples show `|g''|` is assumed to get within a cell.
+const CURVATURE_MARGIN: f64 = 2.0;
+
+/// A bound on `|g''|` over a cell from its end samples: the cubic Hermite interpolant's curvature at both
+/// ends and the mean curvature, times [`CURVATURE_MARGIN`].
+#[inline]
+fn curvature(ga: f64, da: f64, gb: f64, db: f64, h: f64) -> f64 {
+    let chord = 6.0 * (gb - ga) / h;
+    let at_a = (chord - 4.0 * da - 2.0 * db) / h;
+    let at_b = (-chord + 2.0 * da + 4.0 * db) / h;
+    CURVATURE_MARGIN * at_a.abs().max(at_b.abs()).max((db - da).abs() / h)
+}
+
+/// `g > 0` at both ends of a cell of width `h` with slopes `da`, `db`: true when no root fits in the cell
+/// under the curvature bound — the Taylor lower bounds from the two ends, `g(a) + g'(a)·x − M·x²/2` and the
+/// same from `b`, stay positive until they meet.
+#[inline]
+fn root_free(ga: f64, da: f64, gb: f64, db: f64, h: f64) -> bool {
+    let m = curvature(ga, da, gb, db, h);
+    // How far each bound stays positive: the positive root of −M/2·x² + g'·x + g, cancellation-free.
+    let reach = |g: f64, d: f64| {
+        let den = (d * d + 2.0 * m * g).sqrt() - d;
+        if den > 0.0 { 2.0 * g / den } else { f64::INFINITY }
+    };
+    reach(ga, da) + reach(gb, -db) > h
+}
+
+/// A sign change over a cell: true when the slope keeps its sign under the curvature bound, so that the
+/// cell holds one root.
+#[inline]
+fn monotone(a: Sample, b: Sample) -> bool {
+    let h = b.x - a.x;
+    let m = curvature(a.g, a.d, b.g, b.d, h);
+    a.d * b.d > 0.0 && a.d.abs() + b.d.abs() > m * h
+}
+
+/// The periodic root finder over one function `eval` (value and slope, `None` where undefined).
+pub(super) struct Periodic<'a, F: FnMut(f64) -> Option<(f64, f64)>> {
+    pub eval: &'a mut F,
+    /// `|g|` below this at a minimum of `|g|` counts as a double root (0: never).
+    pub double_tol: f64,
+    /// Where given, every positive local minimum of `g` that the search meets (between two samples, or two
+    /// halves of a cell) is located and pushed here.
+    pub minima: Option<&'a mut Vec<Minimum>>,
+}
+
+impl<F: FnMut(f64) -> Option<(f64, f64)>> Periodic<'_, F> {
+    fn sample(&mut self, x: f64) -> Option<Sample> {
+        (self.eval)(x).filter(|(g, d)| g.is_finite() && d.is_finite()).map(|(g, d)| Sample { x, g, d })
+    }
+
+    /// Every root on `[x0, x0 + 2π)` from `n` samples, and [`FOCUS_SAMPLES`] more around each focus, each
+    /// root pushed once to `out`, ascending.
+    pub fn roots(&mut self, x0: f64, n: usize, foci: &[Focus], out: &mut Vec<f64>) {
+        let tau = std::f64::consts::TAU;
+        let step = tau / n as f64;
+        let mut xs: Vec<f64> = (0..n).map(|k| x0 + step * k as f64).collect();
+        for f in foci {
+            for k in 0..FOCUS_SAMPLES {
+                let u = (k as f64 + 0.5) / FOCUS_SAMPLES as f64 * 2.0 - 1.0;
+                xs.push(x0 + (f.x + FOCUS_REACH * f.w * u - x0).rem_euclid(tau));
+            }
+        }
+        if !foci.is_empty() {
+            xs.sort_by(f64::total_cmp);
+            xs.dedup_by(|b, a| *b - *a <= 1e-12);
+        }
+        let first = self.sample(xs[0]);
+        let mut prev = first;
+        for k in 1..=xs.len() {
+            let cur = match xs.get(k) {
+                Some(&x) => self.sample(x),
+                None => first.map(|s| Sample { x: s.x + tau, ..s }),
+            };
+            if let (Some(a), Some(b)) = (prev, cur) {
+                self.cell(a, b, 0, out);
+            }
+            prev = cur;
+        }
+    }
+
+    /// The minimum of a positive `g` between `a` (falling) and `b` (rising), from the slope's sign change,
+    /// and the curvature there.
+    fn locate_minimum(&mut self, a: Sample, b: Sample) -> Minimum {
+        let (mut lo, mut hi) = (a, b);
+        for it in 0..40 {
+            let mut x = lo.x - lo.d * (hi.x - lo.x) / (hi.d - lo.d);
+            if !(x > lo.x && x < hi.x) || it % 3 == 2 {
+                x = 0.5 * (lo.x + hi.x);
+            }
+            let Some(m) = self.sample(x) else { break };
+            if m.d < 0.0 {
+                lo = m;
+            } else {
+                hi = m;
+            }
+            if hi.x - lo.x <= 1e-9 * (1.0 + lo.x.abs()) {
+                break;
+            }
+        }
+        let best = if lo.g < hi.g { lo } else { hi };
+        Minimum { x: best.x, g: best.g, curvature: (hi.d - lo.d) / (hi.x - lo.x) }
+    }
+
+    fn cell(&mut self, a: Sample, b: Sample, depth: usize, out: &mut Vec<f64>) {
+        if a.g == 0.0 {
+            out.push(a.x); // a root on a sample belongs to the cell it starts
+            return;
+        }
+        if b.g == 0.0 {
+            return;
+        }
+        let deeper = depth < MAX_DEPTH;
+        if (a.g < 0.0) != (b.g < 0.0) {
+            if !deeper || monotone(a, b) {
+                out.push(self.refine(a, b));
+            } else {
+                self.halve(a, b, depth, out);
+            }
+            return;
+        }
+        // Same sign: make g positive at both ends.
+        let s = a.g.signum();
+        let (ga, da, gb, db) = (s * a.g, s * a.d, s * b.g, s * b.d);
+        if s > 0.0 && da < 0.0 && db > 0.0 && self.minima.is_some() {
+            let m = self.locate_minimum(a, b);
+            if m.g > 0.0 {
+                // Positive at the minimum: no root in the cell either.
+                self.minima.as_deref_mut().into_iter().for_each(|list| list.push(m));
+                return;
+            }
+        }
+        if root_free(ga, da, gb, db, b.x - a.x) {
+            return;
+        }
+        if da < 0.0 && db > 0.0 {
+            self.minimum(a, b, s, depth, out);
+        } else if deeper {
+            self.halve(a, b, depth, out);
+        }
+    }
+
+    fn halve(&mut self, a: Sample, b: Sample, depth: usize, out: &mut Vec<f64>) {
+        let Some(m) = self.sample(0.5 * (a.x + b.x)) else { return };
+        self.cell(a, m, depth + 1, out);
+        self.cell(m, b, depth + 1, out);
+    }
+
+    /// `s·g` positive at both ends, falling at `a`, rising at `b`: locate its minimum from the sign change of
+    /// the slope; if `g` changes sign on the way, search both sides.
+    fn minimum(&mut self, a: Sample, b: Sample, s: f64, depth: usize, out: &mut Vec<f64>) {
+        let (mut lo, mut hi) = (a, b);
+        let mut best = if s * a.g < s * b.g { a } else { b };
+        // Regula falsi on the slope (Illinois), bisection every fourth step.
+        let (mut wlo, mut whi) = (1.0, 1.0);
+        for it in 0..60 {
+            let (dl, dh) = (s * lo.d * wlo, s * hi.d * whi);
+            let mut x = lo.x - dl * (hi.x - lo.x) / (dh - dl);
+            if !(x > lo.x && x < hi.x) || it % 4 == 3 {
+                x = 0.5 * (lo.x + hi.x);
+            }
+            if x <= lo.x || x >= hi.x {
+                break;
+            }
+            let Some(m) = self.sample(x) else { break };
+            if s * m.g <= 0.0 {
+                if m.g == 0.0 {
+                    out.push(m.x); // a double root
+                } else {
+                    self.cell(a, m, depth + 1, out);
+                    self.cell(m, b, depth + 1, out);
+                }
+                return;
+            }
+            if s * m.g < s * best.g {
+                best = m;
+            }
+            if s * m.d < 0.0 {
+                lo = m;
+                whi *= 0.5;
+                wlo = 1.0;
+            } else {
+                hi = m;
+                wlo *= 0.5;
+                whi = 1.0;
+            }
+            // Stop once the quadratic model of the remaining bracket cannot reach zero.
+            if root_free(s * lo.g, s * lo.d, s * hi.g, s * hi.d, hi.x - lo.x)
+                || hi.x - lo.x <= 1e-13 * (1.0 + lo.x.abs())
+            {
+                break;
+            }
+        }
+        if best.g.abs() < self.double_tol {
+            out.push(best.x);
+        }
+    }
+
+    /// A root in `[a, b]` (a sign change): Newton from the better end, kept inside the bracket; bisection
+    /// when a step leaves it or the bracket did not halve in two steps.
+    fn refine(&mut self, a: Sample, b: Sample) -> f64 {
+        let (mut lo, mut hi) = if a.g < 0.0 { (a, b) } else { (b, a) }; // g(lo.x) < 0 < g(hi.x)
+        let mut x = if a.g.abs() < b.g.abs() { a } else { b };
+        let mut widths = [f64::INFINITY; 2];
+        for _ in 0..100 {
+            let (l, r) = (lo.x.min(hi.x), lo.x.max(hi.x));
+            let width = r - l;
+            if width <= 4.0 * f64::EPSILON * (1.0 + l.abs()) {
+                break;
+            }
+            let stalled = width > 0.5 * widths[0];
+            widths = [widths[1], width];
+            let newton = x.x - x.g / x.d;
+            let t = if !stalled && newton > l && newton < r { newton } else { 0.5 * (l + r) };
+            if t <= l || t >= r {
+                break;
+            }
+            let Some(m) = self.sample(t) else { break };
+            if m.g == 0.0 {
+                return m.x;
+            }
+            let step = (m.x - x.x).abs();
+            if m.g < 0.0 {
+                lo = m;
+            } else {
+                hi = m;
+            }
+            x = m;
+            if step <= 2.0 * f64::EPSILON * (1.0 + m.x.abs()) {
+                break;
+            }
+        }
+        if lo.g.abs() < hi.g.abs() { lo.x } else { hi.x }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quartic_roots_of_a_product() {
+        // (x + 2)(x − 0.5)(x − 0.5001)(x − 3) expanded.
+        let rs = [-2.0, 0.5, 0.5001, 3.0];
+        let mut c = [1.0, 0.0, 0.0, 0.0, 0.0];
+        for (k, r) in rs.iter().enumerate() {
+            for j in (0..=k + 1).rev() {
+                c[j] = if j > 0 { c[j - 1] } else { 0.0 } - r * c[j];
+            }
+        }
+        let got = poly_roots(&c);
+        assert_eq!(got.n, 4, "{got:?}");
+        for (g, r) in got.as_slice().iter().zip(rs) {
+            assert!((g - r).abs() < 1e-9, "{g} vs {r}");
+        }
+        // No real roots: x⁴ + 1.
+        assert_eq!(poly_roots(&[1.0, 0.0, 0.0, 0.0, 1.0]).n, 0);
+    }
+
+    #[test]
+    fn periodic_finds_a_close_pair_inside_one_cell() {
+        // cos(x) − 0.999999 has two roots 2.8e-3 apart around 0; 16 samples, cell 0.39.
+        let mut eval = |x: f64| Some((x.cos() - 0.999_999, -x.sin()));
+        let mut out = Vec::new();
+        Periodic { eval: &mut eval, double_tol: 0.0, minima: None }.roots(-1.0, 16, &[], &mut out);
+        assert_eq!(out.len(), 2, "{out:?}");
+        for x in out {
+            assert!((x.cos() - 0.999_999).abs() < 1e-15);
+        }
+    }
+}
