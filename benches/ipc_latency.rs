@@ -410,7 +410,11 @@ fn main() {
         };
     }
     if let Some(i) = args.iter().position(|a| a == "--jitter-child") {
-        let ticks = if args[i + 1] == "precise" { Ticks::Precise } else { Ticks::Interval };
+        let ticks = match args[i + 1].as_str() {
+            "precise" => Ticks::Precise,
+            "spin" => Ticks::Spin,
+            _ => Ticks::Interval,
+        };
         let cycles: u64 = args[i + 2].parse().unwrap();
         let dir = tempfile::tempdir().unwrap();
         let r = jitter(ticks, cycles, dir.path(), &format!("j{}", args[i + 1]));
@@ -446,6 +450,7 @@ fn jitter_table(cycles: u64) {
         ("WaitSet interval", "interval", false),
         ("precise, SCHED_FIFO 50 (chrt)", "precise", true),
         ("WaitSet interval, SCHED_FIFO 50", "interval", true),
+        ("spin (--spin: commands busy-polled)", "spin", false),
     ] {
         match jitter_child(mode, cycles, fifo) {
             Some([p50, p99, max, stalls]) => {

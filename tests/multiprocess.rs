@@ -285,3 +285,18 @@ fn the_controller_runs_under_sched_fifo_when_asked() {
     drop(watcher);
     link.finish();
 }
+
+#[test]
+fn a_spinning_controller_runs_the_trajectory_and_stops_on_sigterm() {
+    let link = Link::new("spin");
+    let controller = link.u.spawn(&["controller", "--sim", "--spin"]);
+    let watcher = link.watcher();
+    watcher.wait_alive();
+    let (status, out, err) = link.executor(1).wait(Duration::from_secs(30));
+    assert!(status.success(), "{out} {err}");
+    assert_eq!(json(&out)["final_mode"], "IDLE");
+    controller.sigterm();
+    assert!(controller.wait(Duration::from_secs(5)).0.success(), "SIGTERM ends the spinning loop too");
+    drop(watcher);
+    link.finish();
+}

@@ -62,8 +62,12 @@ pub struct ControllerArgs {
     #[arg(long, default_value_t = 100)]
     pub watchdog_ms: u64,
     /// Time the cycle with a WaitSet interval instead of the precise schedule (more jitter).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "spin")]
     pub interval_ticks: bool,
+    /// Busy-poll for commands between ticks instead of sleeping: commands are taken within a microsecond of
+    /// arriving; one CPU stays busy.
+    #[arg(long)]
+    pub spin: bool,
     /// Run under SCHED_FIFO at this priority (1..99) with the memory locked (needs root or CAP_SYS_NICE and
     /// CAP_IPC_LOCK); keeps the loop's period jitter within ~0.2 ms on a busy computer.
     #[arg(long, value_name = "PRIORITY")]
@@ -105,7 +109,11 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &ControllerArgs) -> CliResult {
     let options = LoopOptions {
         ipc: args.link.settings(),
         rate_hz: args.rate,
-        ticks: if args.interval_ticks { Ticks::Interval } else { Ticks::Precise },
+        ticks: match (args.interval_ticks, args.spin) {
+            (true, _) => Ticks::Interval,
+            (_, true) => Ticks::Spin,
+            _ => Ticks::Precise,
+        },
         max_cycles: args.max_cycles,
         record_periods: false,
     };

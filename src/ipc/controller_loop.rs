@@ -6,6 +6,8 @@
 //! - [`Ticks::Precise`] (default): the loop keeps its own schedule `start + n·period`; it waits in the
 //!   WaitSet with a time-out that ends up to 1 ms before the tick (epoll rounds time-outs *up* to whole
 //!   milliseconds), then sleeps (`nanosleep`) the rest. No busy spinning.
+//! - [`Ticks::Spin`] (`--spin`): the precise schedule with the command subscriber busy-polled between ticks;
+//!   commands are taken within a microsecond, one CPU stays busy (for a rig computer with a core to spare).
 //! - [`Ticks::Interval`]: a WaitSet interval attachment; simple, but the millisecond rounding shows up
 //!   as up to 1 ms of period jitter (see the figures in `docs/ipc.md`).
 //!
@@ -27,6 +29,9 @@ use std::time::{Duration, Instant};
 pub enum Ticks {
     Precise,
     Interval,
+    /// The precise schedule, but busy-polling the command subscriber between ticks instead of sleeping:
+    /// a command is taken within a microsecond of its arrival, and one CPU is kept busy. Not the default.
+    Spin,
 }
 
 /// Options of the loop.
@@ -169,6 +174,7 @@ pub fn run<R: Rig>(rig: &mut R, safety: SafetyConfig, options: &LoopOptions) -> 
     let result = match options.ticks {
         Ticks::Precise => precise_loop(&mut cycle, period, options, &mut report),
         Ticks::Interval => interval_loop(&mut cycle, period, options, &mut report),
+        Ticks::Spin => spin_loop(&mut cycle, period, options, &mut report),
     };
     shut_down(&mut cycle);
     report.final_mode = Some(cycle.controller.mode());
@@ -241,6 +247,35 @@ fn precise_loop<R: Rig>(
             return Ok(());
         }
         // Keep the phase; after a stall, skip the missed ticks instead of running them back to back.
+        next += period;
+        let now = cycle.now();
+        if now > next {
+            next = period * (now.as_nanos() / period.as_nanos() + 1) as u32;
+        }
+    }
+}
+
+fn spin_loop<R: Rig>(
+    cycle: &mut Cycle<'_, R>,
+    period: Duration,
+    options: &LoopOptions,
+    report: &mut LoopReport,
+) -> Result<(), IpcError> {
+    let mut next = period;
+    loop {
+        while cycle.now() < next {
+            cycle.take_commands()?;
+            std::hint::spin_loop();
+        }
+        // A zero wait only looks at the signals: SIGINT/SIGTERM end the loop as in the other modes.
+        if cycle.ports.node.wait(Duration::ZERO).is_err() {
+            return Ok(());
+        }
+        let at = cycle.now();
+        cycle.run()?;
+        if record(report, options, at) {
+            return Ok(());
+        }
         next += period;
         let now = cycle.now();
         if now > next {
