@@ -421,6 +421,10 @@ fn main() {
         println!("{} {} {} {}", r.p50, r.p99, r.max, r.over_1ms);
         return;
     }
+    // `--zero-wakeup-latency`: hold /dev/cpu_dma_latency at 0 for the run, as `controller --rt-priority` does.
+    let _latency = args.iter().any(|a| a == "--zero-wakeup-latency").then(|| {
+        rbrps::realtime::hold_zero_wakeup_latency().expect("hold /dev/cpu_dma_latency (needs root)")
+    });
     let n = args.iter().position(|a| a == "--messages").map_or(100_000, |i| args[i + 1].parse().unwrap());
     let cycles = args.iter().position(|a| a == "--cycles").map_or(4_000, |i| args[i + 1].parse().unwrap());
     let dir = tempfile::tempdir().unwrap();

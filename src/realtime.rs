@@ -1,6 +1,8 @@
-//! Real-time scheduling for the controller process (Linux): `SCHED_FIFO` at a given priority and the process's
+//! Real-time settings for the controller process (Linux): `SCHED_FIFO` at a given priority and the process's
 //! memory locked in RAM, so that the 200 Hz loop is neither preempted by ordinary processes nor stalled by a
-//! page fault. Measured effect on the development VM: docs/ipc.md ("Controller loop").
+//! page fault; and a zero wake-up latency request (`/dev/cpu_dma_latency`, the kernel's PM QoS interface, as
+//! `cyclictest` uses it) that keeps idle CPUs out of deep sleep while it is held, so that an event wakes its
+//! receiver in microseconds. Measured effect on the development VM: docs/ipc.md.
 //!
 //! It knows the kernel's scheduling calls and nothing of the controller; failures are values (no permission
 //! is the usual one) with what to do about them.
@@ -25,6 +27,21 @@ pub enum RealtimeError {
          memlock limit)"
     )]
     LockMemory { message: String },
+    #[error("cannot hold a zero wake-up latency on {PM_QOS_PATH}: {message} (it needs root or write access)")]
+    CpuLatency { message: String },
+}
+
+/// The kernel's CPU wake-up latency request (PM QoS): the request holds while the file stays open.
+pub const PM_QOS_PATH: &str = "/dev/cpu_dma_latency";
+
+/// Asks every CPU to wake within 0 µs (no deep idle states) for as long as the returned file is open. The
+/// request is machine-wide: it speeds up the wake-ups of every process, the executor's too.
+pub fn hold_zero_wakeup_latency() -> Result<std::fs::File, RealtimeError> {
+    use std::io::Write;
+    let err = |e: std::io::Error| RealtimeError::CpuLatency { message: e.to_string() };
+    let mut file = std::fs::OpenOptions::new().write(true).open(PM_QOS_PATH).map_err(err)?;
+    file.write_all(&0i32.to_ne_bytes()).map_err(err)?;
+    Ok(file)
 }
 
 /// Puts the calling process (and every thread it starts afterwards) under `SCHED_FIFO` at `priority` and

@@ -280,6 +280,15 @@ fn the_controller_runs_under_sched_fifo_when_asked() {
     let watcher = link.watcher();
     watcher.wait_alive();
     assert_eq!(policy(controller.0.id()), (1, 10), "SCHED_FIFO (policy 1) at priority 10");
+    // With the privilege for SCHED_FIFO as root, the zero wake-up latency request is held too.
+    // SAFETY: geteuid has no preconditions.
+    if unsafe { libc::geteuid() } == 0 {
+        let open: Vec<_> = std::fs::read_dir(format!("/proc/{}/fd", controller.0.id()))
+            .unwrap()
+            .filter_map(|e| std::fs::read_link(e.ok()?.path()).ok())
+            .collect();
+        assert!(open.iter().any(|p| p.as_os_str() == "/dev/cpu_dma_latency"), "{open:?}");
+    }
     controller.sigterm();
     assert!(controller.wait(Duration::from_secs(5)).0.success());
     drop(watcher);

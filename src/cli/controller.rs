@@ -69,7 +69,7 @@ pub struct ControllerArgs {
     #[arg(long)]
     pub spin: bool,
     /// Run under SCHED_FIFO at this priority (1..99) with the memory locked (needs root or CAP_SYS_NICE and
-    /// CAP_IPC_LOCK); keeps the loop's period jitter within ~0.2 ms on a busy computer.
+    /// CAP_IPC_LOCK), and hold the CPUs' wake-up latency at zero (/dev/cpu_dma_latency, root) while it runs.
     #[arg(long, value_name = "PRIORITY")]
     pub rt_priority: Option<i32>,
     /// Stop after this many cycles (benchmarks).
@@ -118,9 +118,15 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &ControllerArgs) -> CliResult {
         record_periods: false,
     };
     options.ipc.config().map_err(Failure::input)?;
+    // Held until the controller ends: the zero wake-up latency request lasts while the file is open.
+    let mut _wakeup_latency = None;
     if let Some(priority) = args.rt_priority {
         rbrps::realtime::make_realtime(priority)
             .map_err(|e| Failure::input(anyhow!("--rt-priority: {e}")))?;
+        match rbrps::realtime::hold_zero_wakeup_latency() {
+            Ok(file) => _wakeup_latency = Some(file),
+            Err(e) => eprintln!("controller: note: {e}; events may wake the loop tens of µs late"),
+        }
     }
     match &args.port {
         Some(port) => {
