@@ -333,3 +333,30 @@ fn a_killed_executor_trips_the_watchdog_and_the_card_locks_every_brake() {
     drop(watcher);
     rig.stop(controller);
 }
+
+#[test]
+fn a_leg_with_declared_feedback_reports_its_potentiometer_as_the_measured_length() {
+    let rig = Rig::new("maefeedback");
+    // Leg 1's potentiometer on analog channel 8: raw 100 at the stroke minimum, 900 at the maximum; it reads
+    // 300, a quarter of the stroke, although the card's pulse says mid-stroke.
+    let file = rig.dir.path().join("feedback.toml");
+    let text = format!(
+        "{RIG}[[legs]]\nfeedback = {{ channel = 8, raw_at_min = 100, raw_at_max = 900 }}\n[[legs]]\n[[legs]]\n[[legs]]\n"
+    );
+    std::fs::write(&file, text).unwrap();
+    rig.emu.set_input(8, 300);
+    let controller =
+        rig.u.spawn(&["controller", "--port", rig.emu.path_str(), "--rig", file.to_str().unwrap()]);
+    let watcher = rig.u.watcher();
+    let states = watcher.watch(Duration::from_secs(10), |s, _| s.heartbeat > 20);
+    let s = states.last().unwrap();
+    let quarter = 0.2807 + 0.25 * 0.1;
+    assert!(
+        (s.lengths[0] - quarter).abs() < 1e-9,
+        "leg 1 measured {} m, feedback says {quarter} m",
+        s.lengths[0]
+    );
+    assert!((s.lengths[1] - 0.3307).abs() < 1e-9, "leg 2 (no feedback) is the estimate at its held pulse");
+    drop(watcher);
+    rig.stop(controller);
+}
