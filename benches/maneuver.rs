@@ -2,24 +2,16 @@
 //! paper's sampling region, with the paper's solver, the robust one (default) and the family search.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use rand::{RngExt, SeedableRng, rngs::StdRng};
-use rbrps::kinematics::Pose;
+use rand::{SeedableRng, rngs::StdRng};
 use rbrps::maneuver::{Configuration, ManeuverOptions, Order, ViaMethod, ViaSearch, candidate};
 use rbrps::model::RobotModel;
+use rbrps::roadmap::SamplingBox;
 use std::hint::black_box;
 
 fn pairs(m: &RobotModel, n: usize) -> Vec<(Configuration, Configuration)> {
     let mut rng = StdRng::seed_from_u64(5);
-    let mut pose = || {
-        Pose::from_array([
-            rng.random_range(-0.04..0.04),
-            rng.random_range(-0.04..0.04),
-            rng.random_range(0.295..0.305),
-            rng.random_range(-0.05..0.05),
-            rng.random_range(-0.05..0.05),
-            rng.random_range(-0.05..0.05),
-        ])
-    };
+    let region = SamplingBox::paper(m);
+    let mut pose = || region.draw(&mut rng);
     (0..n).map(|_| (Configuration::at(m, &pose()), Configuration::at(m, &pose()))).collect()
 }
 

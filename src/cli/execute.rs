@@ -120,7 +120,7 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &ExecuteArgs) -> CliResult {
                 _ => exec.state().faults,
             };
             json.steps_done = done;
-            json.faults = fault_names(bits);
+            json.faults = fault::names(bits);
             json.error = Some(e.to_string());
             if cli.json {
                 emit(true, &json, String::new);
@@ -213,7 +213,7 @@ fn finished(model: &RobotModel, plan: &Plan, report: &ExecutionReport, json: &mu
     json.steps_done = plan.steps.len();
     json.max_length_error_m = Some(report.max_length_error);
     json.ramped = Some(report.ramped);
-    json.faults = fault_names(state.faults);
+    json.faults = fault::names(state.faults);
     let measured = if state.pose.iter().all(|v| v.is_finite()) {
         Some((Pose::from_array(state.pose), "controller"))
     } else {
@@ -226,25 +226,6 @@ fn finished(model: &RobotModel, plan: &Plan, report: &ExecutionReport, json: &mu
         json.pose_error_m = Some((pose.translation - goal.translation).norm());
         json.pose_error_rad = Some(pose.angle_to(&goal));
     }
-}
-
-fn fault_names(bits: u32) -> Vec<&'static str> {
-    [
-        (fault::WATCHDOG, "watchdog"),
-        (fault::RIG_READ, "rig read"),
-        (fault::RIG_APPLY, "rig apply"),
-        (fault::TRACKING, "tracking"),
-        (fault::JAMMED, "jammed"),
-        (fault::BRAKE_TIMEOUT, "brake time-out"),
-        (fault::FOLLOWING, "following"),
-        (fault::BAD_READING, "bad reading"),
-        (fault::CARD_ERROR, "servo card error"),
-        (fault::RIG_LOST, "rig lost"),
-    ]
-    .into_iter()
-    .filter(|(bit, _)| bits & bit != 0)
-    .map(|(_, name)| name)
-    .collect()
 }
 
 fn text(j: &ExecuteJson) -> String {
@@ -306,7 +287,7 @@ fn observation(t_s: f64, p: &Progress) -> Observation {
         released: s.brakes_released.map(|b| b != 0),
         pair: LockedPair::new(i.wrapping_sub(1), j.wrapping_sub(1)),
         mode: (s.mode, Mode::from_code(s.mode).map_or("?", Mode::name)),
-        faults: (s.faults, fault_names(s.faults)),
+        faults: (s.faults, fault::names(s.faults)),
         pose: s.pose.iter().all(|v| v.is_finite()).then(|| Pose::from_array(s.pose)),
     }
 }

@@ -5,8 +5,7 @@ use super::controller::ControllerArgs;
 use super::{CliResult, Failure};
 use anyhow::anyhow;
 use rbrps::controller::SafetyConfig;
-use rbrps::model::LEGS;
-use rbrps::rig::maestro::{ActuatorHold, Maestro, MaestroRig, RigFile, StartupReport};
+use rbrps::rig::maestro::{ActuatorHold, Maestro, MaestroRig, RigFile, StartupReport, safety_within};
 use std::path::Path;
 
 type SerialRig = MaestroRig<Box<dyn serialport::SerialPort>>;
@@ -27,7 +26,7 @@ pub fn open(
         }
         file.serial.baud = baud;
     }
-    let safety = limits(&file, safety)?;
+    let safety = safety_within(&file, safety).map_err(Failure::input)?;
     check_card_timeout(&file, args.rate)?;
     let path = port
         .to_str()
@@ -38,35 +37,6 @@ pub fn open(
     })?;
     describe(&report);
     Ok((rig, safety))
-}
-
-/// The controller's limits inside both the model's and the calibration's: stroke intersected, the slowest
-/// of the model's, the actuator's and the card's ramp speed, the rig file's brake timings.
-fn limits(file: &RigFile, mut safety: SafetyConfig) -> Result<SafetyConfig, Failure> {
-    for k in 0..LEGS {
-        let cal = &file.legs[k];
-        let [lo, hi] = safety.stroke[k];
-        let (lo, hi) = (lo.max(cal.length_min), hi.min(cal.length_max));
-        if lo >= hi {
-            let msg = format!(
-                "leg {}: the rig file's calibration {:.4}..{:.4} m does not overlap the model's stroke {:.4}..{:.4} m",
-                k + 1,
-                cal.length_min,
-                cal.length_max,
-                safety.stroke[k][0],
-                safety.stroke[k][1]
-            );
-            return Err(Failure::input(anyhow!(msg)));
-        }
-        safety.stroke[k] = [lo, hi];
-        safety.speed[k] = safety.speed[k].min(file.effective_speed(k).map_err(Failure::input)?);
-    }
-    safety.engage_time = file.brakes.engage_time;
-    safety.release_time = file.brakes.release_time;
-    // A switch waits for engagement and release; the brake time-out must leave room for both.
-    safety.brake_timeout =
-        safety.brake_timeout.max(3 * file.brakes.engage_time.max(file.brakes.release_time));
-    Ok(safety)
 }
 
 /// The card sends its outputs home when it hears nothing for its serial timeout; the loop queries it every

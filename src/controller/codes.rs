@@ -63,6 +63,25 @@ pub mod fault {
     pub const CARD_ERROR: u32 = 1 << 8;
     /// The link to the rig is gone (port closed, card silent); the controller stops after publishing it.
     pub const RIG_LOST: u32 = 1 << 9;
+
+    /// Every bit with its short name, for messages and logs.
+    pub const NAMED: [(u32, &str); 10] = [
+        (WATCHDOG, "watchdog"),
+        (RIG_READ, "rig read"),
+        (RIG_APPLY, "rig apply"),
+        (TRACKING, "tracking"),
+        (JAMMED, "jammed"),
+        (BRAKE_TIMEOUT, "brake time-out"),
+        (FOLLOWING, "following"),
+        (BAD_READING, "bad reading"),
+        (CARD_ERROR, "servo card error"),
+        (RIG_LOST, "rig lost"),
+    ];
+
+    /// The names of the bits set in `bits`.
+    pub fn names(bits: u32) -> Vec<&'static str> {
+        NAMED.iter().filter(|(bit, _)| bits & bit != 0).map(|(_, name)| *name).collect()
+    }
 }
 
 /// Codes of `State::last_refusal`: why the latest refused command was refused.

@@ -208,6 +208,28 @@ fn record(report: &mut LoopReport, options: &LoopOptions, at: Duration) -> bool 
     options.max_cycles.is_some_and(|m| report.cycles >= m)
 }
 
+/// Runs the cycle that is due at `next` and schedules the following one; `true` when the loop must stop.
+/// The schedule keeps its phase; after a stall the missed ticks are skipped, not run back to back.
+fn tick<R: Rig>(
+    cycle: &mut Cycle<'_, R>,
+    report: &mut LoopReport,
+    options: &LoopOptions,
+    next: &mut Duration,
+    period: Duration,
+) -> Result<bool, IpcError> {
+    let at = cycle.now();
+    cycle.run()?;
+    if record(report, options, at) {
+        return Ok(true);
+    }
+    *next += period;
+    let now = cycle.now();
+    if now > *next {
+        *next = period * (now.as_nanos() / period.as_nanos() + 1) as u32;
+    }
+    Ok(false)
+}
+
 fn precise_loop<R: Rig>(
     cycle: &mut Cycle<'_, R>,
     period: Duration,
@@ -241,16 +263,8 @@ fn precise_loop<R: Rig>(
             continue;
         }
         std::thread::sleep(until);
-        let at = cycle.now();
-        cycle.run()?;
-        if record(report, options, at) {
+        if tick(cycle, report, options, &mut next, period)? {
             return Ok(());
-        }
-        // Keep the phase; after a stall, skip the missed ticks instead of running them back to back.
-        next += period;
-        let now = cycle.now();
-        if now > next {
-            next = period * (now.as_nanos() / period.as_nanos() + 1) as u32;
         }
     }
 }
@@ -271,15 +285,8 @@ fn spin_loop<R: Rig>(
         if cycle.ports.node.wait(Duration::ZERO).is_err() {
             return Ok(());
         }
-        let at = cycle.now();
-        cycle.run()?;
-        if record(report, options, at) {
+        if tick(cycle, report, options, &mut next, period)? {
             return Ok(());
-        }
-        next += period;
-        let now = cycle.now();
-        if now > next {
-            next = period * (now.as_nanos() / period.as_nanos() + 1) as u32;
         }
     }
 }

@@ -43,10 +43,19 @@ pub struct Observation {
     pub pose: Option<Pose>,
 }
 
+/// The entity paths of one leg's series, built once (the log is written at the controller's rate).
+#[derive(Debug, Clone)]
+struct LegPaths {
+    planned: String,
+    measured: String,
+    brake: String,
+}
+
 /// The live log of one execution.
 #[derive(Debug, Clone)]
 pub struct LiveLog {
     model: RobotModel,
+    paths: [LegPaths; LEGS],
     pose: Pose,
     mode: Option<u32>,
     faults: u32,
@@ -58,18 +67,16 @@ impl LiveLog {
     /// plan's start pose.
     pub fn start(rec: &RecordingStream, model: &RobotModel, start: Pose) -> Result<Self, VizError> {
         super::log_robot(rec, model)?;
-        for k in 0..LEGS {
-            let leg = format!("leg{}", k + 1);
-            let faded = colors::with_alpha(colors::LEGS[k], 110);
-            style(rec, &format!("execution/length/{leg}/planned"), &format!("{leg} planned"), faded, 4.0)?;
-            style(
-                rec,
-                &format!("execution/length/{leg}/measured"),
-                &format!("{leg} measured"),
-                colors::LEGS[k],
-                1.5,
-            )?;
-            style(rec, &format!("execution/brake/{leg}"), &format!("{leg} released"), colors::LEGS[k], 2.0)?;
+        let paths: [LegPaths; LEGS] = std::array::from_fn(|k| LegPaths {
+            planned: format!("execution/length/leg{}/planned", k + 1),
+            measured: format!("execution/length/leg{}/measured", k + 1),
+            brake: format!("execution/brake/leg{}", k + 1),
+        });
+        for (k, p) in paths.iter().enumerate() {
+            let (leg, color) = (k + 1, colors::LEGS[k]);
+            style(rec, &p.planned, &format!("leg{leg} planned"), colors::with_alpha(color, 110), 4.0)?;
+            style(rec, &p.measured, &format!("leg{leg} measured"), color, 1.5)?;
+            style(rec, &p.brake, &format!("leg{leg} released"), color, 2.0)?;
         }
         style(
             rec,
@@ -78,19 +85,18 @@ impl LiveLog {
             colors::ROUTE,
             2.0,
         )?;
-        Ok(Self { model: model.clone(), pose: start, mode: None, faults: 0, robot_at: None })
+        Ok(Self { model: model.clone(), paths, pose: start, mode: None, faults: 0, robot_at: None })
     }
 
     /// Logs one observation.
     pub fn observe(&mut self, rec: &RecordingStream, obs: &Observation) -> Result<(), VizError> {
         rec.set_duration_secs(TIME, obs.t_s);
-        for k in 0..LEGS {
-            let leg = format!("leg{}", k + 1);
-            rec.log(format!("execution/length/{leg}/planned"), &Scalars::single(obs.planned[k]))?;
-            rec.log(format!("execution/length/{leg}/measured"), &Scalars::single(obs.measured[k]))?;
+        for (k, p) in self.paths.iter().enumerate() {
+            rec.log(p.planned.as_str(), &Scalars::single(obs.planned[k]))?;
+            rec.log(p.measured.as_str(), &Scalars::single(obs.measured[k]))?;
             // Each leg in its own band (leg k between k-1 and k-0.2) so that the four never hide each other.
             let band = k as f64 + if obs.released[k] { 0.8 } else { 0.0 };
-            rec.log(format!("execution/brake/{leg}"), &Scalars::single(band))?;
+            rec.log(p.brake.as_str(), &Scalars::single(band))?;
         }
         rec.log("execution/mode", &Scalars::single(f64::from(obs.mode.0)))?;
         self.log_events(rec, obs)?;

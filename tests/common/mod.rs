@@ -5,19 +5,13 @@ pub mod cli;
 pub mod maestro_emulator;
 pub mod replay;
 
-use rand::{RngExt, rngs::StdRng};
+use rand::rngs::StdRng;
 use rbrps::kinematics::Pose;
 
 /// A pose drawn uniformly from the paper's sampling box around the built-in robot's home.
 pub fn region_pose(rng: &mut StdRng) -> Pose {
-    Pose::from_array([
-        rng.random_range(-0.04..0.04),
-        rng.random_range(-0.04..0.04),
-        rng.random_range(0.295..0.305),
-        rng.random_range(-0.05..0.05),
-        rng.random_range(-0.05..0.05),
-        rng.random_range(-0.05..0.05),
-    ])
+    static REGION: std::sync::OnceLock<rbrps::roadmap::SamplingBox> = std::sync::OnceLock::new();
+    REGION.get_or_init(|| rbrps::roadmap::SamplingBox::paper(&rbrps::model::RobotModel::builtin())).draw(rng)
 }
 pub mod procs;
 pub mod urdf;

@@ -11,5 +11,5 @@ pub mod rigfile;
 
 pub use driver::{ActuatorHold, Maestro, MaestroError, ShutdownReport, StartupReport};
 pub use protocol::{Command, MaestroErrors, Protocol, ProtocolError, Pulse};
-pub use rig::MaestroRig;
+pub use rig::{MaestroRig, safety_within};
 pub use rigfile::{BrakeState, CalibrationError, RigFile, RigFileError, RigFileErrorKind};

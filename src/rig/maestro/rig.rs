@@ -22,8 +22,8 @@
 
 use super::driver::{ActuatorHold, Maestro, MaestroError, StartupReport};
 use super::protocol::Pulse;
-use super::rigfile::{BrakeState, RigFile};
-use crate::controller::{DeviceReport, RigOutput, RigReading};
+use super::rigfile::{BrakeState, CalibrationError, RigFile};
+use crate::controller::{DeviceReport, RigOutput, RigReading, SafetyConfig};
 use crate::model::LEGS;
 use crate::rig::{Rig, RigError};
 use std::io::{Read, Write};
@@ -213,6 +213,30 @@ impl<P: Read + Write> MaestroRig<P> {
     }
 }
 
+/// The controller's limits inside both the model's (`safety`) and the calibration's: stroke intersected, the
+/// slowest of the model's, the actuator's and the card's ramp speed, the rig file's brake timings.
+pub fn safety_within(file: &RigFile, mut safety: SafetyConfig) -> Result<SafetyConfig, CalibrationError> {
+    for (k, cal) in file.legs.iter().enumerate() {
+        let model = safety.stroke[k];
+        let (lo, hi) = (model[0].max(cal.length_min), model[1].min(cal.length_max));
+        if lo >= hi {
+            return Err(CalibrationError::StrokeDisjoint {
+                leg: k,
+                calibrated: [cal.length_min, cal.length_max],
+                model,
+            });
+        }
+        safety.stroke[k] = [lo, hi];
+        safety.speed[k] = safety.speed[k].min(file.effective_speed(k)?);
+    }
+    safety.engage_time = file.brakes.engage_time;
+    safety.release_time = file.brakes.release_time;
+    // A switch waits for engagement and release; the brake time-out must leave room for both.
+    safety.brake_timeout =
+        safety.brake_timeout.max(3 * file.brakes.engage_time.max(file.brakes.release_time));
+    Ok(safety)
+}
+
 /// A leg as start-up found it: measured if it has feedback, at the held pulse if the card was driving it,
 /// else unknown (reported at mid-calibration until its first target, which waits a full stroke).
 fn initial_leg(file: &RigFile, k: usize, report: &StartupReport) -> Leg {
@@ -269,5 +293,28 @@ impl<P: Read + Write> Rig for MaestroRig<P> {
 impl<P: Read + Write> std::fmt::Debug for MaestroRig<P> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("MaestroRig").field("card", &self.card).field("legs", &self.legs).finish()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::RobotModel;
+
+    #[test]
+    fn the_limits_are_inside_both_the_model_and_the_calibration() {
+        let model = RobotModel::builtin();
+        let mut file = RigFile::default();
+        file.legs[2].length_min = 0.29;
+        file.legs[1].speed = 0.01;
+        let safety = safety_within(&file, SafetyConfig::from_model(&model)).unwrap();
+        assert_eq!(safety.stroke[2], [0.29, model.legs[2].stroke[1]]);
+        assert_eq!(safety.stroke[0], model.legs[0].stroke);
+        assert!(safety.speed[1] <= 0.01 && safety.speed[0] <= model.legs[0].speed);
+        assert_eq!(safety.engage_time, file.brakes.engage_time);
+        file.legs[3].length_min = 0.40;
+        file.legs[3].length_max = 0.45;
+        let e = safety_within(&file, SafetyConfig::from_model(&model)).unwrap_err();
+        assert!(matches!(e, CalibrationError::StrokeDisjoint { leg: 3, .. }), "{e}");
     }
 }

@@ -65,6 +65,11 @@ pub enum CalibrationError {
     PulseOutOfRange { leg: usize, pulse: Pulse, min: Pulse, max: Pulse },
     #[error("leg {}: speed {m_per_s} m/s is {units:.3} Maestro speed units, outside 1..={MAX_U14}", leg + 1)]
     SpeedNotRepresentable { leg: usize, m_per_s: f64, units: f64 },
+    #[error(
+        "leg {}: the rig file's calibration {:.4}..{:.4} m does not overlap the model's stroke {:.4}..{:.4} m",
+        leg + 1, calibrated[0], calibrated[1], model[0], model[1]
+    )]
+    StrokeDisjoint { leg: usize, calibrated: [f64; 2], model: [f64; 2] },
 }
 
 /// A brake's commanded state. Brakes are fail-safe: de-energised (output low) = locked.
