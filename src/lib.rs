@@ -4,19 +4,32 @@
 //! The pure core — [`model`] → [`kinematics`] → [`maneuver`] → [`roadmap`] → [`plan`], each depending only
 //! on those before it — knows nothing about the command line, Rerun, iceoryx2 or serial ports; [`check`] sums a
 //! model up from the roadmap's point of view (the `rbrps check` report). Around it:
-//! [`rig`] (the servo card), [`viz`] (Rerun recordings), [`fsutil`] (atomic writes), and the `rbrps` binary
-//! (src/cli), a thin adapter.
+//! `rig` (the controller, the executor, the iceoryx2 link and the servo card), `viz` (Rerun recordings),
+//! [`fsutil`] (atomic writes), and the `rbrps` binary (src/cli), a thin adapter.
+//!
+//! Cargo features, all on by default: `viz` (Rerun), `rig` (iceoryx2, serialport), `cli` (the binary: clap,
+//! indicatif, anyhow). `cargo build --lib --no-default-features` builds the core alone, with none of the
+//! adapters' dependencies.
 
+// The pure core: no adapter dependency.
 pub mod check;
-pub mod controller;
-pub mod executor;
 pub mod fsutil;
-pub mod ipc;
 pub mod kinematics;
 pub mod maneuver;
 pub mod model;
 pub mod plan;
-pub mod realtime;
-pub mod rig;
 pub mod roadmap;
+
+// Adapters, each behind its Cargo feature (all on by default).
+#[cfg(feature = "rig")]
+pub mod controller;
+#[cfg(feature = "rig")]
+pub mod executor;
+#[cfg(feature = "rig")]
+pub mod ipc;
+#[cfg(feature = "rig")]
+pub mod realtime;
+#[cfg(feature = "rig")]
+pub mod rig;
+#[cfg(feature = "viz")]
 pub mod viz;
