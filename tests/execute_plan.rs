@@ -5,7 +5,6 @@
 mod common;
 use common::procs::{Proc, Universe};
 
-use rbrps::executor::drive_duration;
 use rbrps::ipc::State;
 use rbrps::ipc::services::ClientPorts;
 use rbrps::kinematics::Pose;
@@ -80,7 +79,7 @@ fn maneuver(model: &RobotModel, from: &Configuration, to: &Configuration, steps:
         drive: Drive {
             lengths: b.lengths,
             pose: b.pose.to_array(),
-            duration: Some(drive_duration(model, &a.lengths, &b.lengths)),
+            duration: Some(model.drive_duration(&a.lengths, &b.lengths)),
         },
     };
     steps.push(Step::Lock { lock: best.order.first.one_based() });
@@ -109,6 +108,7 @@ fn two_maneuver_plan(model: &RobotModel) -> Plan {
         steps,
         cost: 0.0,
         duration: None,
+        summary: None,
         model_hash: Some(model.hash()),
     }
 }

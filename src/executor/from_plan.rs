@@ -25,11 +25,6 @@ pub enum TrajectoryError {
     BadStep { step: usize, problem: String },
 }
 
-/// The shortest time, seconds, for the four legs to move linearly and together from `from` to `to`.
-pub fn drive_duration(model: &RobotModel, from: &[f64; LEGS], to: &[f64; LEGS]) -> f64 {
-    (0..LEGS).map(|k| (to[k] - from[k]).abs() / model.legs[k].speed).fold(0.0, f64::max)
-}
-
 /// The trajectory that executes `plan` on `model` at the actuator speed limits (or slower, where the plan
 /// asks for a longer `duration`).
 pub fn trajectory_from_plan(model: &RobotModel, plan: &Plan) -> Result<Trajectory, TrajectoryError> {
@@ -47,7 +42,7 @@ pub fn trajectory_from_plan(model: &RobotModel, plan: &Plan) -> Result<Trajector
             Step::Lock { lock } => TrajectoryItem::SwitchPair { pair: pair_of(*lock).map_err(bad)? },
             Step::Drive { drive } => {
                 check_lengths(model, &drive.lengths).map_err(bad)?;
-                let fastest = drive_duration(model, &lengths, &drive.lengths);
+                let fastest = model.drive_duration(&lengths, &drive.lengths);
                 let wanted = drive.duration.filter(|d| d.is_finite() && *d >= fastest * (1.0 - 1e-9));
                 t_s += wanted.unwrap_or(fastest).max(fastest);
                 lengths = drive.lengths;
@@ -120,7 +115,16 @@ mod tests {
 
     fn plan_from(model: &RobotModel, steps: Vec<Step>) -> Plan {
         let start = PlanConfiguration::from(&Configuration::at(model, &model.home));
-        Plan { format: FORMAT.into(), start, goal: start, steps, cost: 0.0, duration: None, model_hash: None }
+        Plan {
+            format: FORMAT.into(),
+            start,
+            goal: start,
+            steps,
+            cost: 0.0,
+            duration: None,
+            summary: None,
+            model_hash: None,
+        }
     }
 
     fn drive(lengths: [f64; 4], duration: Option<f64>) -> Step {

@@ -134,6 +134,13 @@ impl RobotModel {
         self.platform_radius
     }
 
+    /// The shortest time, seconds, for the four legs to move linearly and together from `from` to `to`
+    /// without any leg exceeding its actuator speed (the slowest leg sets it). Plans, the executor and the
+    /// recordings all time a drive with this.
+    pub fn drive_duration(&self, from: &[f64; LEGS], to: &[f64; LEGS]) -> f64 {
+        (0..LEGS).map(|k| (to[k] - from[k]).abs() / self.legs[k].speed).fold(0.0, f64::max)
+    }
+
     /// A fingerprint of everything the kinematics depends on (not of the file's text): roadmaps record it
     /// so that one built for another robot is refused.
     pub fn hash(&self) -> String {

@@ -55,6 +55,8 @@ pub struct Trajectory {
     pub via: Vec<(usize, Pose)>,
     /// The plan's duration (s).
     pub duration: f64,
+    /// What the plan costs, when the plan file says (plans written by rbrps do).
+    pub summary: Option<crate::plan::Summary>,
 }
 
 fn state(model: &RobotModel, time: f64, step: usize, pose: &Pose, locked: Option<LockedPair>) -> Sample {
@@ -135,7 +137,7 @@ pub fn simulate(model: &RobotModel, plan: &Plan) -> Result<Trajectory, VizError>
                     problem: "a drive before any lock step".into(),
                 })?;
                 let duration =
-                    drive.duration.unwrap_or_else(|| drive_duration(model, &current.lengths, &drive.lengths));
+                    drive.duration.unwrap_or_else(|| model.drive_duration(&current.lengths, &drive.lengths));
                 let t0 = current.time;
                 let drive_samples = track(model, &current, pair, &drive.lengths, duration, number)?;
                 current = *drive_samples.last().expect("a drive has samples");
@@ -162,15 +164,11 @@ pub fn simulate(model: &RobotModel, plan: &Plan) -> Result<Trajectory, VizError>
             }
         }
     }
-    Ok(Trajectory { duration: current.time, samples, events, via })
+    Ok(Trajectory { duration: current.time, samples, events, via, summary: plan.summary.clone() })
 }
 
 fn lengths_text(l: &[f64; LEGS]) -> String {
     l.iter().map(|v| format!("{v:.4}")).collect::<Vec<_>>().join(", ")
-}
-
-fn drive_duration(model: &RobotModel, from: &[f64; LEGS], to: &[f64; LEGS]) -> f64 {
-    (0..LEGS).map(|k| (to[k] - from[k]).abs() / model.legs[k].speed).fold(0.0, f64::max)
 }
 
 /// The samples of one drive after `from` (which is not repeated).
