@@ -64,6 +64,77 @@ fn build_then_plan_through_a_roadmap_file() {
         assert!(file["start"][key].is_array() && file["goal"][key].is_array());
     }
     assert_eq!(file["steps"][0]["lock"].as_array().unwrap().len(), 2, "a plan starts by choosing a pair");
+    check_summary(&file, "safe");
+    let locks = file["steps"].as_array().unwrap().iter().filter(|s| s.get("lock").is_some()).count();
+    assert_eq!(file["summary"]["pair_switches"].as_u64().unwrap() as usize, locks - 1);
+
+    // The same roadmap under the paper's objective: the summary says so, and the plan is no shorter.
+    let paper = dir.path().join("paper.json");
+    let out = rbrps(&[
+        "plan",
+        "--roadmap",
+        rm.to_str().unwrap(),
+        "--objective",
+        "paper",
+        "--out",
+        paper.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let p: Value = serde_json::from_str(&std::fs::read_to_string(&paper).unwrap()).unwrap();
+    check_summary(&p, "paper");
+    let (safe_s, paper_s) = (&file["summary"], &p["summary"]);
+    assert!(safe_s["pair_switches"].as_u64() <= paper_s["pair_switches"].as_u64(), "{safe_s} vs {paper_s}");
+}
+
+/// SPEC §4 `summary`: every key, and the sums that must hold.
+fn check_summary(plan: &Value, objective: &str) {
+    let s = &plan["summary"];
+    assert_eq!(s["objective"], objective, "{s}");
+    for key in ["maneuvers", "pair_switches"] {
+        assert!(s[key].is_u64(), "summary.{key}: {s}");
+    }
+    let num = |k: &str| s[k].as_f64().unwrap_or_else(|| panic!("summary.{k}: {s}"));
+    assert!((num("duration") - num("drive_time") - num("switch_time")).abs() < 1e-9, "{s}");
+    assert!(num("min_margin") > 0.0 && num("paper_cost") > 0.0 && num("switch_time") > 0.0);
+    let drives: f64 =
+        plan["steps"].as_array().unwrap().iter().filter_map(|x| x["drive"]["duration"].as_f64()).sum();
+    assert!((drives - num("drive_time")).abs() < 1e-9, "the drive steps add up to drive_time");
+}
+
+#[test]
+fn the_objective_options_are_checked_and_an_old_roadmap_says_how_to_rebuild_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let rm = dir.path().join("rm.json");
+    assert!(rbrps(&["roadmap", "build", "--samples", "4", "--out", rm.to_str().unwrap()]).status.success());
+    let old = dir.path().join("old.json");
+    std::fs::write(
+        &old,
+        std::fs::read_to_string(&rm).unwrap().replacen("rbrps-roadmap/2", "rbrps-roadmap/1", 1),
+    )
+    .unwrap();
+    let out = rbrps(&["plan", "--roadmap", old.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr(&out).contains("older roadmap") && stderr(&out).contains("rbrps roadmap build"),
+        "{}",
+        stderr(&out)
+    );
+    assert_eq!(stderr(&out).trim_end().lines().count(), 1);
+    for (args, what) in [
+        (&["--min-margin", "1.5"][..], "--min-margin"),
+        (&["--min-margin", "NaN"][..], "--min-margin"),
+        (&["--objective", "fastest"][..], "--objective"),
+        (&["--simplify-ms", "999999"][..], "--simplify-ms"),
+        (&["--rig", "/nonexistent/rig.toml"][..], "rig"),
+    ] {
+        let mut a = vec!["plan", "--roadmap", rm.to_str().unwrap()];
+        a.extend_from_slice(args);
+        let out = rbrps(&a);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", stderr(&out));
+        assert!(stderr(&out).contains(what), "{args:?}: {}", stderr(&out));
+        assert!(out.stdout.is_empty());
+    }
 }
 
 /// (A roadmap built for another URDF: tests/cli_errors.rs.)

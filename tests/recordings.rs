@@ -94,6 +94,7 @@ fn a_plan_recording_has_the_robot_the_series_the_roadmap_and_both_timelines() {
         ("/plan/via", "Points3D"),
         ("/plan/path", "LineStrips3D"),
         ("/plan/log", "TextLog"),
+        ("/plan/summary", "TextDocument"),
         ("/series/length/leg1", "Scalars"),
         ("/series/length/leg4", "SeriesLines"),
         ("/series/phi/leg2", "Scalars"),
@@ -125,6 +126,14 @@ fn a_plan_recording_has_the_robot_the_series_the_roadmap_and_both_timelines() {
     let drives =
         json["plan"]["steps"].as_array().unwrap().iter().filter(|s| s.get("drive").is_some()).count();
     assert!(rows(&engine, "time", "/robot/legs") >= 24 * drives as u64);
+    // The maneuver log opens with what the plan costs (SPEC §4 summary).
+    let summary = &json["plan"]["summary"];
+    let first = texts(&engine, "/plan/log").into_iter().next().unwrap();
+    let says = format!(
+        "objective safe: {} maneuvers, {} pair switches",
+        summary["maneuvers"], summary["pair_switches"]
+    );
+    assert!(first.contains(&says), "{first}");
 }
 
 #[test]

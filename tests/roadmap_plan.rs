@@ -2,10 +2,8 @@
 //! thread counts, the file format and its errors, and every plan replayed by an independent simulation.
 
 mod common;
-use common::replay::Limits;
 
 use rand::{SeedableRng, rngs::StdRng};
-use rbrps::kinematics::{LockedPair, Pose};
 use rbrps::model::RobotModel;
 use rbrps::plan::Plan;
 use rbrps::roadmap::{
@@ -47,7 +45,11 @@ fn table_ii_identities_hold() {
     assert_eq!(s.established_connections, direct_ok + 2 * rescued);
     assert_eq!(s.intermediate_configurations, rescued);
     assert_eq!(roadmap().nodes.len(), 24 + s.intermediate_configurations);
-    assert_eq!(roadmap().edges.len(), s.established_connections);
+    // Every valid order of a connection is an edge: up to six per connection, at least one.
+    let mut connections: Vec<(usize, usize)> = roadmap().edges.iter().map(|e| (e.a, e.b)).collect();
+    connections.dedup();
+    assert_eq!(connections.len(), s.established_connections);
+    assert!(roadmap().edges.len() <= 6 * s.established_connections);
     assert!(s.established_connections > 0);
 }
 
@@ -78,7 +80,10 @@ fn roadmap_file_round_trips() {
         assert!(a.pose.distance(&b.pose, 0.1) < 1e-14 && a.kind == b.kind);
     }
     for (a, b) in back.edges.iter().zip(&roadmap().edges) {
-        assert_eq!((a.a, a.b, a.order, a.cost), (b.a, b.b, b.order, b.cost));
+        assert_eq!(
+            (a.a, a.b, a.order, a.cost, a.paper_cost, a.margin, a.drive_time),
+            (b.a, b.b, b.order, b.cost, b.paper_cost, b.margin, b.drive_time)
+        );
     }
 }
 
@@ -97,50 +102,15 @@ fn bad_roadmap_files_are_refused_each_with_its_reason() {
     let e = from_json(&text, &other.hash()).unwrap_err();
     assert!(matches!(e, RoadmapFileError::OtherModel { .. }), "{e}");
     assert!(e.to_string().contains("built for another robot"));
+    let old = text.replacen("rbrps-roadmap/2", "rbrps-roadmap/1", 1);
+    let e = from_json(&old, &hash).unwrap_err();
+    assert!(matches!(e, RoadmapFileError::Outdated { .. }), "{e}");
+    assert!(e.to_string().contains("rebuild"), "{e}");
     let broken = text.replacen("\"a\":", "\"a\":99999,\"x\":", 1);
     assert!(matches!(from_json(&broken, &hash), Err(RoadmapFileError::Inconsistent(_))), "edge out of range");
 }
 
 use common::region_pose as sample;
-
-/// Replays a plan file's JSON (read as plain JSON, not through the library's types) step by step.
-fn replay_plan_json(m: &RobotModel, text: &str) {
-    let v: serde_json::Value = serde_json::from_str(text).unwrap();
-    assert_eq!(v["format"], "rbrps-plan/1");
-    let arr = |x: &serde_json::Value| -> Vec<f64> {
-        x.as_array().unwrap().iter().map(|y| y.as_f64().unwrap()).collect()
-    };
-    let start = arr(&v["start"]["pose"]);
-    let goal = arr(&v["goal"]["pose"]);
-    let mut pose = Pose::from_array(start.clone().try_into().unwrap());
-    let mut lengths: [f64; 4] = arr(&v["start"]["lengths"]).try_into().unwrap();
-    // Brakes are all locked when a plan starts: nothing may drive before a pair is chosen.
-    let mut locked: Option<LockedPair> = None;
-    let lim = Limits(m);
-    for (k, step) in v["steps"].as_array().unwrap().iter().enumerate() {
-        if let Some(lock) = step.get("lock") {
-            let l = arr(lock);
-            assert_eq!(l.len(), 2, "step {k}: a lock names two legs");
-            let pair =
-                LockedPair::new(l[0] as usize - 1, l[1] as usize - 1).expect("two different legs 1..4");
-            locked = Some(pair);
-        } else {
-            let d = &step["drive"];
-            let pair = locked.expect("a drive before any lock: fewer than two brakes would be locked");
-            let to: [f64; 4] = arr(&d["lengths"]).try_into().unwrap();
-            pose = lim.drive(&pose, pair, &lengths, &to, 250);
-            let expected = Pose::from_array(arr(&d["pose"]).try_into().unwrap());
-            assert!(
-                pose.distance(&expected, 0.1) < 1e-6,
-                "step {k}: ends {:e} from its pose",
-                pose.distance(&expected, 0.1)
-            );
-            lengths = to;
-        }
-    }
-    let g = Pose::from_array(goal.try_into().unwrap());
-    assert!(pose.distance(&g, 0.1) < 1e-6, "the replay ends at goal.pose");
-}
 
 #[test]
 fn every_plan_replays_to_the_goal_within_limits() {
@@ -151,7 +121,7 @@ fn every_plan_replays_to_the_goal_within_limits() {
         let Ok(route) = query(model(), roadmap(), &a, &b, &QueryOptions::default()) else { continue };
         let plan = Plan::from_route(model(), &a, &b, &route);
         let text = plan.to_json();
-        replay_plan_json(model(), &text);
+        common::replay::replay_plan_json(model(), &text);
         assert_eq!(Plan::from_json(&text).unwrap(), plan, "plan file round trip");
         planned += 1;
     }

@@ -7,16 +7,20 @@ use super::record::RecordArgs;
 use super::roadmap::{build_with_progress, check_samples};
 use super::{Cli, CliResult, Failure};
 use anyhow::{Context, anyhow};
+use rbrps::controller::SafetyConfig;
 use rbrps::kinematics::{LockedPair, Pose};
 use rbrps::model::RobotModel;
 use rbrps::plan::{Plan, Step};
+use rbrps::rig::maestro::{RigFile, safety_within};
 use rbrps::roadmap::{
-    BuildOptions, QueryError, QueryOptions, Roadmap, RoadmapFileError, Route, from_json, query,
+    BuildOptions, DEFAULT_MIN_MARGIN, Objective, QueryError, QueryOptions, Roadmap, RoadmapFileError, Route,
+    SimplifyOptions, SwitchTiming, from_json, query,
 };
 use rbrps::viz::{self, GridSpec};
 use serde::Serialize;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 /// The default goal of `rbrps plan`, as an offset from the model's home pose (the default start, where a
 /// fresh controller starts): `0.03,0.025,0.302,-0.02,0.03,0.04` for the built-in robot.
@@ -43,9 +47,100 @@ pub struct PlanArgs {
     #[arg(long, value_name = "FILE", default_value = "plan.json")]
     pub out: PathBuf,
     #[command(flatten)]
+    pub objective: ObjectiveArgs,
+    #[command(flatten)]
     pub maneuver: ManeuverArgs,
     #[command(flatten)]
     pub recording: RecordArgs,
+}
+
+/// What the plan is chosen by.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ObjectiveArgs {
+    /// `safe`: the fewest pair switches, then the shortest duration, with every maneuver's path margin at
+    /// least --min-margin (the default); `time`: the shortest duration (driving + lock steps); `switches`: the
+    /// fewest pair switches, then time; `margin`: the largest smallest margin, then time; `paper`: the paper's
+    /// sum of 1/n (Dijkstra only).
+    #[arg(long, value_enum, default_value_t = ObjectiveArg::Safe)]
+    pub objective: ObjectiveArg,
+    /// The margin floor of `--objective safe`: the smallest inverse condition number every maneuver must keep.
+    #[arg(long, value_name = "X", default_value_t = DEFAULT_MIN_MARGIN)]
+    pub min_margin: f64,
+    /// Time budget of the path simplification (shortcuts through the route), milliseconds; 0 turns it off.
+    #[arg(long, value_name = "MS", default_value_t = 100)]
+    pub simplify_ms: u64,
+    /// Price the pair switches with this rig file's brake and settle times (planning for the servo card)
+    /// instead of the simulated rig's.
+    #[arg(long, value_name = "FILE")]
+    pub rig: Option<PathBuf>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ObjectiveArg {
+    Safe,
+    Time,
+    Switches,
+    Margin,
+    Paper,
+}
+
+impl ObjectiveArgs {
+    /// The query's objective, margin floor, timing and simplification budget.
+    pub fn apply(&self, model: &RobotModel, q: QueryOptions) -> Result<QueryOptions, Failure> {
+        let m = self.min_margin;
+        if !(m.is_finite() && (0.0..1.0).contains(&m)) {
+            return Err(Failure::input(anyhow!(
+                "--min-margin: {m} must be in [0, 1) (an inverse condition number)"
+            )));
+        }
+        if self.simplify_ms > 60_000 {
+            return Err(Failure::input(anyhow!(
+                "--simplify-ms: {} is more than a minute; give at most 60000",
+                self.simplify_ms
+            )));
+        }
+        let objective = match self.objective {
+            ObjectiveArg::Safe => Objective::Safe,
+            ObjectiveArg::Time => Objective::Time,
+            ObjectiveArg::Switches => Objective::Switches,
+            ObjectiveArg::Margin => Objective::Margin,
+            ObjectiveArg::Paper => Objective::Paper,
+        };
+        let timing = match &self.rig {
+            None => sim_timing(model),
+            Some(path) => rig_timing(model, path)?,
+        };
+        Ok(QueryOptions {
+            objective,
+            min_margin: m,
+            timing,
+            simplify: SimplifyOptions { budget: Duration::from_millis(self.simplify_ms) },
+            ..q
+        })
+    }
+}
+
+/// A lock step on the servo card: the card's settling margin after the last target (plus the controller's
+/// own stillness time), then the rig file's engage and release times.
+fn rig_timing(model: &RobotModel, path: &Path) -> Result<SwitchTiming, Failure> {
+    let rig = RigFile::load(path).map_err(|e| Failure::input(anyhow!("--rig: {e}")))?;
+    let safety = safety_within(&rig, SafetyConfig::from_model(model))
+        .map_err(|e| Failure::input(anyhow!("--rig {}: {e}", path.display())))?;
+    Ok(SwitchTiming {
+        settle: (rig.motion.settle_margin + safety.settle_time).as_secs_f64(),
+        engage: safety.engage_time.as_secs_f64(),
+        release: safety.release_time.as_secs_f64(),
+    })
+}
+
+/// The simulated rig's controller (`rbrps controller --sim`) prices a lock step with its own timings.
+pub fn sim_timing(model: &RobotModel) -> SwitchTiming {
+    let s = SafetyConfig::from_model(model);
+    SwitchTiming {
+        settle: s.settle_time.as_secs_f64(),
+        engage: s.engage_time.as_secs_f64(),
+        release: s.release_time.as_secs_f64(),
+    }
 }
 
 #[derive(Serialize)]
@@ -76,6 +171,10 @@ pub fn load_roadmap(model: &RobotModel, path: &Path) -> Result<Roadmap, Failure>
         .map_err(Failure::input)?;
     from_json(&text, &model.hash()).map_err(|e| {
         let hint = match e {
+            RoadmapFileError::Outdated { .. } => {
+                "rebuild it with `rbrps roadmap build --out FILE` (add the --samples, --seed and --neighbours it \
+                 was built with), or leave --roadmap out to build one"
+            }
             RoadmapFileError::OtherModel { .. } => {
                 "`rbrps roadmap build --urdf FILE --out ROADMAP` builds one for the robot in FILE, or give \
                  the --urdf it was built with"
@@ -101,6 +200,7 @@ fn poses(model: &RobotModel, args: &PlanArgs) -> Result<(Pose, Pose), Failure> {
 pub fn run(cli: &Cli, model: &RobotModel, args: &PlanArgs) -> CliResult {
     let (from, to) = poses(model, args)?;
     let maneuver = args.maneuver.options()?;
+    let query_opts = args.objective.apply(model, QueryOptions { maneuver, ..Default::default() })?;
     args.recording.check()?;
     check_output("--out", &args.out)?;
     if args.roadmap.is_none() {
@@ -118,7 +218,7 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &PlanArgs) -> CliResult {
             build_with_progress(model, &opts)?
         }
     };
-    let route = match query(model, &roadmap, &from, &to, &QueryOptions { maneuver, ..Default::default() }) {
+    let route = match query(model, &roadmap, &from, &to, &query_opts) {
         Ok(r) => r,
         Err(e @ QueryError::OutOfReach { .. }) => return Err(Failure::input(e)),
         Err(e) => {
@@ -130,6 +230,14 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &PlanArgs) -> CliResult {
         }
     };
     let plan = Plan::from_route(model, &from, &to, &route);
+    if !route.floor_met {
+        eprintln!(
+            "warning: no plan keeps every maneuver's margin at {} (--min-margin); this one keeps {:.4}, the \
+             largest any plan through the roadmap keeps",
+            query_opts.min_margin,
+            route.margin_floor.unwrap_or(0.0)
+        );
+    }
     rbrps::fsutil::write_atomic(&args.out, plan.to_json().as_bytes())
         .with_context(|| format!("cannot write the plan to {}", args.out.display()))
         .map_err(Failure::input)?;
@@ -189,14 +297,24 @@ fn text(j: &PlanJson) -> String {
             ),
         };
     }
-    let _ = writeln!(
-        s,
-        "cost {:.4}, {} maneuvers, {:.1} s of driving; written to {}",
-        plan.cost,
-        plan.steps.iter().filter(|s| matches!(s, Step::Lock { .. })).count(),
-        plan.duration.unwrap_or(0.0),
-        j.out.as_deref().unwrap_or("-")
-    );
+    if let Some(m) = &plan.summary {
+        let _ = writeln!(
+            s,
+            "{} maneuver{}, {} pair switch{}, {:.1} s ({:.1} s driving + {:.2} s switching), smallest margin \
+             {:.3}, paper cost {:.4} (objective {})",
+            m.maneuvers,
+            if m.maneuvers == 1 { "" } else { "s" },
+            m.pair_switches,
+            if m.pair_switches == 1 { "" } else { "es" },
+            m.duration,
+            m.drive_time,
+            m.switch_time,
+            m.min_margin,
+            m.paper_cost,
+            m.objective
+        );
+    }
+    let _ = writeln!(s, "written to {}", j.out.as_deref().unwrap_or("-"));
     if let Some(r) = &j.recording {
         let _ = writeln!(s, "recording written to {r} (open it with `rerun {r}`)");
     }

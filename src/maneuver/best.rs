@@ -201,13 +201,16 @@ pub fn valid_path(
 /// The price of a valid candidate.
 fn cost(model: &RobotModel, c: &Candidate, kind: CostKind) -> f64 {
     match kind {
-        CostKind::Paper => {
-            let via = c.via.expect("valid candidates have a via pose").pose;
-            [c.order.first, c.order.second]
-                .iter()
-                .map(|p| singularity(model, &via, *p).n.map_or(f64::INFINITY, |n| 1.0 / n))
-                .fold(0.0, f64::max)
-        }
+        CostKind::Paper => paper_cost(model, c.order, &c.via.expect("valid candidates have a via pose").pose),
         CostKind::Path => 1.0 / c.min_margin.expect("valid candidates have a margin"),
     }
+}
+
+/// The paper's cost of a maneuver: `1/n` (eq. 25) at the via pose, the worse of the two locked pairs that
+/// meet there (infinite where `n` is undefined).
+pub fn paper_cost(model: &RobotModel, order: Order, via: &Pose) -> f64 {
+    [order.first, order.second]
+        .iter()
+        .map(|p| singularity(model, via, *p).n.map_or(f64::INFINITY, |n| 1.0 / n))
+        .fold(0.0, f64::max)
 }

@@ -11,7 +11,7 @@ mod via;
 
 pub use best::{
     Candidate, Configuration, CostKind, Maneuver, ManeuverOptions, ViaSearch, best_via_pose, candidate,
-    valid_path,
+    paper_cost, valid_path,
 };
 pub use order::Order;
 pub use path::{Drive, Motion, PathOptions, drive, margin};

@@ -60,10 +60,61 @@ pub struct Plan {
     /// Sum of the drive durations (s).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub duration: Option<f64>,
+    /// What the plan costs (SPEC §4 `summary`); absent in plans written by other programs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub summary: Option<Summary>,
     /// [`RobotModel::hash`] of the robot the plan was made for (an extra key of SPEC §4; plans without it
     /// are accepted for any robot).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub model_hash: Option<String>,
+}
+
+/// What a plan costs, as the person at the rig judges it (SPEC §4 `summary`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// The objective the plan was chosen by: `paper`, `time`, `switches`, `margin` or `safe` (the default).
+    pub objective: String,
+    pub maneuvers: usize,
+    /// Lock steps after the first (the first only releases two brakes of the four locked at the start).
+    pub pair_switches: usize,
+    /// Seconds of driving at the actuator speed limits.
+    pub drive_time: f64,
+    /// Seconds of lock steps (settle, engage, release) at the timing the plan was made for.
+    pub switch_time: f64,
+    /// `drive_time + switch_time`.
+    pub duration: f64,
+    /// Smallest `inv_cond` along the whole plan.
+    pub min_margin: f64,
+    /// Sum of the paper's `1/n` over the maneuvers.
+    pub paper_cost: f64,
+    /// The margin floor the plan was held to (`safe`, `margin`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub margin_floor: Option<f64>,
+    /// False when no plan kept `safe`'s floor and the one with the largest margin was taken instead.
+    #[serde(default = "yes")]
+    pub floor_met: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+impl Summary {
+    fn of(route: &Route) -> Self {
+        let t = route.tally();
+        Self {
+            objective: route.objective.name().into(),
+            maneuvers: t.maneuvers,
+            pair_switches: t.pair_switches(),
+            drive_time: t.drive_time,
+            switch_time: t.switch_time,
+            duration: t.duration(),
+            min_margin: t.min_margin,
+            paper_cost: route.paper_cost(),
+            margin_floor: route.margin_floor,
+            floor_met: route.floor_met,
+        }
+    }
 }
 
 /// Why a plan file cannot be used.
@@ -75,10 +126,6 @@ pub enum PlanError {
     Foreign(String),
     #[error("step {step}: {problem}")]
     BadStep { step: usize, problem: String },
-}
-
-fn duration(model: &RobotModel, from: &[f64; 4], to: &[f64; 4]) -> f64 {
-    (0..4).map(|k| (to[k] - from[k]).abs() / model.legs[k].speed).fold(0.0, f64::max)
 }
 
 impl Plan {
@@ -97,7 +144,7 @@ impl Plan {
                     *locked = Some(pair);
                 }
                 let c = Configuration::at(model, pose);
-                let d = duration(model, &lengths, &c.lengths);
+                let d = model.drive_duration(&lengths, &c.lengths);
                 total += d;
                 lengths = c.lengths;
                 steps.push(Step::Drive {
@@ -115,6 +162,7 @@ impl Plan {
             steps,
             cost: route.cost,
             duration: Some(total),
+            summary: Some(Summary::of(route)),
             model_hash: Some(model.hash()),
         }
     }

@@ -7,6 +7,7 @@
 //! midpoint is not admissible, up to three points drawn around it (from a generator seeded by the pair) are
 //! tried instead. The pair counts as connected when both halves are.
 
+use super::query::RouteLeg;
 use super::sampling::{SamplingBox, admissible, draw_admissible};
 use super::{Edge, Neighbours, Node, NodeKind, Roadmap, Stats, neighbour_pairs};
 use crate::kinematics::Pose;
@@ -121,15 +122,25 @@ fn connect(
     Outcome::Intermediate { direct, mid: mid.map(Box::new) }
 }
 
-fn edge(a: usize, b: usize, m: &Maneuver) -> Edge {
-    let best = m.best().expect("only connected maneuvers become edges");
-    Edge {
+/// Every valid candidate of a connection from `a` to `b`, in the order of the six orders.
+fn edges_of(
+    model: &RobotModel,
+    (a, b): (usize, usize),
+    (from, to): (&Configuration, &Configuration),
+    m: &Maneuver,
+    out: &mut Vec<Edge>,
+) {
+    let legs = m.candidates.iter().filter_map(|c| RouteLeg::of_candidate(model, from, to, c));
+    out.extend(legs.map(|l| Edge {
         a,
         b,
-        order: best.order,
-        via: best.via.expect("valid candidates have a via pose").pose,
-        cost: best.cost.expect("valid candidates have a cost"),
-    }
+        order: l.order,
+        via: l.via,
+        cost: l.cost,
+        paper_cost: l.paper_cost,
+        margin: l.margin,
+        drive_time: l.drive_time,
+    }));
 }
 
 /// Builds the roadmap; `progress(done, total)` is called as neighbour pairs finish (from worker threads).
@@ -168,7 +179,10 @@ pub fn build(
             Outcome::Direct(m) => {
                 count(&mut stats, m);
                 match m.best {
-                    Some(_) => edges.push(edge(i, j, m)),
+                    Some(_) => {
+                        edges_of(model, (i, j), (&configs[i], &configs[j]), m, &mut edges);
+                        stats.established_connections += 1;
+                    }
                     None => stats.failed_direct_connections += 1,
                 }
             }
@@ -185,14 +199,15 @@ pub fn build(
                     let k = nodes.len();
                     nodes.push(Node { pose: *p, kind: NodeKind::Intermediate });
                     stats.intermediate_configurations += 1;
-                    edges.push(edge(i, k, m1));
-                    edges.push(edge(k, j, m2));
+                    let mid = Configuration::at(model, p);
+                    edges_of(model, (i, k), (&configs[i], &mid), m1, &mut edges);
+                    edges_of(model, (k, j), (&mid, &configs[j]), m2, &mut edges);
+                    stats.established_connections += 2;
                 } else {
                     stats.failed_after_intermediate += 1;
                 }
             }
         }
     }
-    stats.established_connections = edges.len();
     Ok(Roadmap { model_hash: model.hash(), options: *opts, nodes, edges, stats })
 }

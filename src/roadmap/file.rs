@@ -6,8 +6,11 @@ use crate::kinematics::{LockedPair, Pose};
 use crate::maneuver::{CostKind, ManeuverOptions, Order, ViaMethod, ViaSearch};
 use serde::{Deserialize, Serialize};
 
-/// The `format` key of a roadmap file.
-pub const FORMAT: &str = "rbrps-roadmap/1";
+/// The `format` key of a roadmap file. Version 2 keeps every valid maneuver of a connection with its drive
+/// time, margin and paper cost, so that the objective is chosen at query time.
+pub const FORMAT: &str = "rbrps-roadmap/2";
+/// Formats this program recognises but can no longer plan with.
+const OUTDATED: [&str; 1] = ["rbrps-roadmap/1"];
 
 /// Why a file is not a usable roadmap.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -16,6 +19,11 @@ pub enum RoadmapFileError {
     Corrupt(String),
     #[error("format '{found}' is not {FORMAT}")]
     Foreign { found: String },
+    #[error(
+        "it is an older roadmap ({found}) without the per-maneuver times and margins that planning needs \
+         ({FORMAT}): rebuild it"
+    )]
+    Outdated { found: String },
     #[error(
         "it was built for another robot (model hash {file}…, this robot {current}…): build one for this robot"
     )]
@@ -31,6 +39,12 @@ struct FileEdge {
     order: [usize; 4],
     via: [f64; 6],
     cost: f64,
+    paper_cost: f64,
+    margin: f64,
+    /// Seconds, both motions at the actuator speed limits.
+    drive_time: f64,
+    /// Pair switches inside the maneuver (always 1: first pair → second pair).
+    switches: usize,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -129,6 +143,10 @@ pub fn to_json(r: &Roadmap) -> String {
                 order: e.order.one_based(),
                 via: e.via.to_array(),
                 cost: e.cost,
+                paper_cost: e.paper_cost,
+                margin: e.margin,
+                drive_time: e.drive_time,
+                switches: Edge::SWITCHES,
             })
             .collect(),
     };
@@ -141,6 +159,9 @@ pub fn from_json(text: &str, model_hash: &str) -> Result<Roadmap, RoadmapFileErr
     let probe: serde_json::Value =
         serde_json::from_str(text).map_err(|e| RoadmapFileError::Corrupt(e.to_string()))?;
     let format = probe.get("format").and_then(|f| f.as_str()).unwrap_or("(none)");
+    if OUTDATED.contains(&format) {
+        return Err(RoadmapFileError::Outdated { found: format.to_string() });
+    }
     if format != FORMAT {
         return Err(RoadmapFileError::Foreign { found: format.to_string() });
     }
@@ -171,10 +192,27 @@ pub fn from_json(text: &str, model_hash: &str) -> Result<Roadmap, RoadmapFileErr
             }
             _ => return Err(bad(format!("edge {k} has no maneuver order {:?}", e.order))),
         };
-        if !(e.cost.is_finite() && e.cost >= 0.0) || e.via.iter().any(|v| !v.is_finite()) {
-            return Err(bad(format!("edge {k} has a non-finite via pose or cost")));
+        let numbers = [e.cost, e.paper_cost, e.margin, e.drive_time];
+        if numbers.iter().any(|v| !(v.is_finite() && *v >= 0.0)) || e.via.iter().any(|v| !v.is_finite()) {
+            return Err(bad(format!("edge {k} has a non-finite via pose, cost, margin or drive time")));
         }
-        edges.push(Edge { a: e.a, b: e.b, order, via: Pose::from_array(e.via), cost: e.cost });
+        if e.switches != Edge::SWITCHES {
+            return Err(bad(format!(
+                "edge {k} has {} pair switches; a maneuver has {}",
+                e.switches,
+                Edge::SWITCHES
+            )));
+        }
+        edges.push(Edge {
+            a: e.a,
+            b: e.b,
+            order,
+            via: Pose::from_array(e.via),
+            cost: e.cost,
+            paper_cost: e.paper_cost,
+            margin: e.margin,
+            drive_time: e.drive_time,
+        });
     }
     let nodes = f
         .nodes

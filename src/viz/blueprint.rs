@@ -13,7 +13,12 @@ use rerun::log::LogMsg;
 use rerun::{RecordingStream, RecordingStreamBuilder, StoreKind};
 
 fn robot_view(name: &str) -> Spatial3DView {
-    Spatial3DView::new(name).with_origin("/").with_contents(["/robot/**", "/plan/**", "- /plan/log"])
+    Spatial3DView::new(name).with_origin("/").with_contents([
+        "/robot/**",
+        "/plan/**",
+        "- /plan/log",
+        "- /plan/summary",
+    ])
 }
 
 /// Side panels collapsed: the views get the window; the user opens the panels when needed.
@@ -25,7 +30,12 @@ fn tidy(blueprint: Blueprint) -> Blueprint {
 
 /// The roadmap and the platform's path without the robot: the camera frames the few centimetres they span.
 fn close_up(name: &str) -> Spatial3DView {
-    Spatial3DView::new(name).with_origin("/").with_contents(["/roadmap/**", "/plan/**", "- /plan/log"])
+    Spatial3DView::new(name).with_origin("/").with_contents([
+        "/roadmap/**",
+        "/plan/**",
+        "- /plan/log",
+        "- /plan/summary",
+    ])
 }
 
 /// The robot's camera: from the front-right, above the platform.
@@ -46,7 +56,11 @@ pub fn plan_blueprint() -> Layout {
         .into(),
         Horizontal::new([
             GraphView::new("roadmap graph (x, y of the platform; route in red)").with_origin("/graph").into(),
-            TextLogView::new("maneuvers").with_origin("/plan/log").into(),
+            Tabs::new([
+                TextLogView::new("maneuvers").with_origin("/plan/log").into(),
+                TextDocumentView::new("plan summary").with_origin("/plan/summary").into(),
+            ])
+            .into(),
         ])
         .with_column_shares([2.0, 3.0])
         .into(),

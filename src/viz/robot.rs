@@ -9,8 +9,8 @@ use crate::kinematics::{Pose, leg_states};
 use crate::model::{LEGS, RobotModel};
 use nalgebra::{UnitQuaternion, Vector3};
 use rerun::{
-    Capsules3D, Cylinders3D, FillMode, LineStrips3D, Points3D, Quaternion, RecordingStream, TextLog,
-    TimeColumn, Transform3D, ViewCoordinates,
+    Capsules3D, Cylinders3D, FillMode, LineStrips3D, Points3D, Quaternion, RecordingStream, TextDocument,
+    TextLog, TimeColumn, Transform3D, ViewCoordinates,
 };
 
 /// Thickness of the drawn base and platform discs (m).
@@ -88,6 +88,9 @@ pub fn log_plan(rec: &RecordingStream, model: &RobotModel, traj: &Trajectory) ->
     let step_times = TimeColumn::new_duration_secs(TIME, at_steps.iter().map(|s| s.time));
     log_states(rec, model, &at_steps, [steps, step_times])?;
     log_markers(rec, traj)?;
+    if let Some(summary) = &traj.summary {
+        rec.log_static("plan/summary", &TextDocument::from_markdown(summary_markdown(summary)))?;
+    }
     log_text(rec, traj)?;
     log_series(rec, traj)?;
     Ok(())
@@ -211,6 +214,12 @@ fn log_text(rec: &RecordingStream, traj: &Trajectory) -> Result<(), VizError> {
         traj.events.len(),
         traj.duration
     )];
+    if let Some(m) = &traj.summary {
+        texts[0].push_str(&format!(
+            "; objective {}: {} maneuvers, {} pair switches, {:.2} s ({:.2} s switching), smallest margin {:.3}",
+            m.objective, m.maneuvers, m.pair_switches, m.duration, m.switch_time, m.min_margin
+        ));
+    }
     let mut steps = vec![0i64];
     let mut times = vec![0.0];
     for e in &traj.events {
@@ -224,4 +233,28 @@ fn log_text(rec: &RecordingStream, traj: &Trajectory) -> Result<(), VizError> {
         TextLog::update_fields().with_many_text(texts).columns_of_unit_batches()?,
     )?;
     Ok(())
+}
+
+/// The plan's summary (SPEC §4) as a small markdown table.
+fn summary_markdown(m: &crate::plan::Summary) -> String {
+    let floor = match (m.margin_floor, m.floor_met) {
+        (Some(f), true) => format!("{f:.3} (kept)"),
+        (Some(f), false) => {
+            format!("{f:.3} (no plan kept the asked floor; this is the largest any plan keeps)")
+        }
+        (None, _) => "none".into(),
+    };
+    format!(
+        "# Plan summary\n\n| | |\n| --- | --- |\n| objective | {} |\n| maneuvers | {} |\n| pair switches | {} |\n\
+         | duration | {:.2} s |\n| — driving | {:.2} s |\n| — switching | {:.2} s |\n| smallest margin (inv_cond) | {:.3} |\n\
+         | margin floor | {floor} |\n| paper cost (Σ 1/n) | {:.4} |\n",
+        m.objective,
+        m.maneuvers,
+        m.pair_switches,
+        m.duration,
+        m.drive_time,
+        m.switch_time,
+        m.min_margin,
+        m.paper_cost
+    )
 }

@@ -145,3 +145,42 @@ impl Limits<'_> {
         p
     }
 }
+
+/// Replays a plan file's JSON (read as plain JSON, not through the library's types) step by step.
+pub fn replay_plan_json(m: &RobotModel, text: &str) {
+    let v: serde_json::Value = serde_json::from_str(text).unwrap();
+    assert_eq!(v["format"], "rbrps-plan/1");
+    let arr = |x: &serde_json::Value| -> Vec<f64> {
+        x.as_array().unwrap().iter().map(|y| y.as_f64().unwrap()).collect()
+    };
+    let start = arr(&v["start"]["pose"]);
+    let goal = arr(&v["goal"]["pose"]);
+    let mut pose = Pose::from_array(start.clone().try_into().unwrap());
+    let mut lengths: [f64; 4] = arr(&v["start"]["lengths"]).try_into().unwrap();
+    // Brakes are all locked when a plan starts: nothing may drive before a pair is chosen.
+    let mut locked: Option<LockedPair> = None;
+    let lim = Limits(m);
+    for (k, step) in v["steps"].as_array().unwrap().iter().enumerate() {
+        if let Some(lock) = step.get("lock") {
+            let l = arr(lock);
+            assert_eq!(l.len(), 2, "step {k}: a lock names two legs");
+            let pair =
+                LockedPair::new(l[0] as usize - 1, l[1] as usize - 1).expect("two different legs 1..4");
+            locked = Some(pair);
+        } else {
+            let d = &step["drive"];
+            let pair = locked.expect("a drive before any lock: fewer than two brakes would be locked");
+            let to: [f64; 4] = arr(&d["lengths"]).try_into().unwrap();
+            pose = lim.drive(&pose, pair, &lengths, &to, 250);
+            let expected = Pose::from_array(arr(&d["pose"]).try_into().unwrap());
+            assert!(
+                pose.distance(&expected, 0.1) < 1e-6,
+                "step {k}: ends {:e} from its pose",
+                pose.distance(&expected, 0.1)
+            );
+            lengths = to;
+        }
+    }
+    let g = Pose::from_array(goal.try_into().unwrap());
+    assert!(pose.distance(&g, 0.1) < 1e-6, "the replay ends at goal.pose");
+}

@@ -1,0 +1,265 @@
+//! What a plan is chosen by: the query's optimisation objective, and what a route costs under it.
+//!
+//! A route is a chain of maneuvers; each maneuver locks its first pair, drives to the via pose, switches
+//! to its second pair and drives on. Its price under an objective depends on more than its edges: where
+//! one maneuver ends locked with the pair the next one starts with, no switch is needed between them. So
+//! the cost of a route is accumulated along it from the locked pair it arrives with ([`Tally`]), and the
+//! graph search runs over (node, locked pair) states.
+//!
+//! Knows maneuver orders and the timing of a pair switch; knows nothing of the rig that switches.
+
+use crate::kinematics::LockedPair;
+use crate::maneuver::Order;
+use std::cmp::Ordering;
+use std::fmt;
+
+/// The default smallest path margin (`inv_cond`) of the default objective; see the README's plan-quality
+/// benchmark for how it was chosen.
+pub const DEFAULT_MIN_MARGIN: f64 = 0.05;
+
+/// What the query optimises.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Objective {
+    /// The paper (§IV-B): the sum of the maneuvers' costs (`1/n` with the default cost), Dijkstra only.
+    Paper,
+    /// The shortest duration: drive time plus the time of every pair switch.
+    Time,
+    /// The fewest pair switches, ties broken by duration.
+    Switches,
+    /// The largest smallest margin along the whole plan (a bottleneck), ties broken by duration.
+    Margin,
+    /// What a rig operator wants: among plans whose every maneuver keeps a path margin of at least
+    /// `min_margin`, the fewest pair switches, then the shortest duration; where no plan keeps the margin,
+    /// the largest smallest margin first. Never more switches or time than a valid direct maneuver above the
+    /// margin.
+    #[default]
+    Safe,
+}
+
+impl Objective {
+    pub const ALL: [Objective; 5] =
+        [Objective::Paper, Objective::Time, Objective::Switches, Objective::Margin, Objective::Safe];
+
+    /// The name used on the command line and in `summary.objective`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Objective::Paper => "paper",
+            Objective::Time => "time",
+            Objective::Switches => "switches",
+            Objective::Margin => "margin",
+            Objective::Safe => "safe",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|o| o.name() == name)
+    }
+}
+
+impl fmt::Display for Objective {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// How long the rig takes for a `lock` step, seconds: the controller waits until the actuators have stood
+/// still for `settle`, locks the new pair and waits `engage`, then releases the old pair and waits
+/// `release` before anything moves (SPEC §6). The first lock of a plan starts with every brake locked: it
+/// only releases.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SwitchTiming {
+    pub settle: f64,
+    pub engage: f64,
+    pub release: f64,
+}
+
+impl Default for SwitchTiming {
+    /// The simulated rig's controller (`rbrps controller --sim`, `ControllerConfig::default()`).
+    fn default() -> Self {
+        Self { settle: 0.020, engage: 0.040, release: 0.030 }
+    }
+}
+
+impl SwitchTiming {
+    /// A pair switch: stand still, lock the new pair, release the old one.
+    pub fn switch(&self) -> f64 {
+        self.settle + self.engage + self.release
+    }
+
+    /// The first lock step of a plan, from every brake locked: release the two others.
+    pub fn first_lock(&self) -> f64 {
+        self.settle + self.release
+    }
+}
+
+/// What one maneuver adds to a route.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LegCost {
+    pub order: Order,
+    /// The maneuver's cost as the roadmap was built (`1/n` by default).
+    pub cost: f64,
+    /// Smallest `inv_cond` along both motions.
+    pub margin: f64,
+    /// Both motions at the actuator speed limits, seconds.
+    pub drive_time: f64,
+}
+
+/// A route's running totals, from the start (every brake locked) along its maneuvers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tally {
+    /// The pair locked now (`None`: every brake, before the first lock step).
+    pub locked: Option<LockedPair>,
+    pub lock_steps: usize,
+    pub maneuvers: usize,
+    pub drive_time: f64,
+    pub switch_time: f64,
+    pub cost: f64,
+    pub min_margin: f64,
+}
+
+impl Default for Tally {
+    fn default() -> Self {
+        Self {
+            locked: None,
+            lock_steps: 0,
+            maneuvers: 0,
+            drive_time: 0.0,
+            switch_time: 0.0,
+            cost: 0.0,
+            min_margin: f64::INFINITY,
+        }
+    }
+}
+
+impl Tally {
+    /// After driving `leg` (in the direction of its order).
+    pub fn then(&self, leg: &LegCost, timing: &SwitchTiming) -> Self {
+        let mut t = *self;
+        for pair in [leg.order.first, leg.order.second] {
+            if t.locked != Some(pair) {
+                t.switch_time += if t.locked.is_none() { timing.first_lock() } else { timing.switch() };
+                t.lock_steps += 1;
+                t.locked = Some(pair);
+            }
+        }
+        t.maneuvers += 1;
+        t.drive_time += leg.drive_time;
+        t.cost += leg.cost;
+        t.min_margin = t.min_margin.min(leg.margin);
+        t
+    }
+
+    /// Lock steps after the first: the switches of the locked pair.
+    pub fn pair_switches(&self) -> usize {
+        self.lock_steps.saturating_sub(1)
+    }
+
+    pub fn duration(&self) -> f64 {
+        self.drive_time + self.switch_time
+    }
+
+    /// The totals of a whole route.
+    pub fn of<'a>(legs: impl IntoIterator<Item = &'a LegCost>, timing: &SwitchTiming) -> Self {
+        legs.into_iter().fold(Self::default(), |t, l| t.then(l, timing))
+    }
+}
+
+/// A route's price under an objective, compared lexicographically (smaller is better).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Key(pub [f64; 3]);
+
+impl Key {
+    pub fn compare(&self, other: &Self) -> Ordering {
+        (0..3).map(|k| self.0[k].total_cmp(&other.0[k])).find(|o| o.is_ne()).unwrap_or(Ordering::Equal)
+    }
+
+    /// Better than `other` by more than rounding.
+    pub fn improves_on(&self, other: &Self) -> bool {
+        for k in 0..3 {
+            let tol = 1e-9 * (1.0 + other.0[k].abs());
+            if self.0[k] < other.0[k] - tol {
+                return true;
+            }
+            if self.0[k] > other.0[k] + tol {
+                return false;
+            }
+        }
+        false
+    }
+}
+
+/// The price of a route's totals under `objective`; `floor` is the margin floor of [`Objective::Safe`].
+pub fn key(objective: Objective, t: &Tally, floor: f64) -> Key {
+    let margin = if t.maneuvers == 0 { f64::INFINITY } else { t.min_margin };
+    Key(match objective {
+        Objective::Paper => [t.cost, t.duration(), 0.0],
+        Objective::Time => [t.duration(), 0.0, 0.0],
+        Objective::Switches => [t.pair_switches() as f64, t.duration(), 0.0],
+        Objective::Margin => [-margin, t.duration(), 0.0],
+        Objective::Safe => [(floor - margin).max(0.0), t.pair_switches() as f64, t.duration()],
+    })
+}
+
+/// The single number `Route::cost` reports: what the objective minimises first (for `margin`, the
+/// duration among the plans of the best margin).
+pub fn headline(objective: Objective, t: &Tally) -> f64 {
+    match objective {
+        Objective::Paper => t.cost,
+        Objective::Switches => t.pair_switches() as f64,
+        Objective::Time | Objective::Margin | Objective::Safe => t.duration(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn leg(order: usize, drive_time: f64, margin: f64) -> LegCost {
+        LegCost { order: Order::ALL[order], cost: 1.0, margin, drive_time }
+    }
+
+    #[test]
+    fn one_maneuver_is_one_switch() {
+        let timing = SwitchTiming::default();
+        let t = Tally::of(&[leg(0, 2.0, 0.1)], &timing);
+        assert_eq!((t.lock_steps, t.pair_switches(), t.maneuvers), (2, 1, 1));
+        assert!((t.switch_time - timing.first_lock() - timing.switch()).abs() < 1e-15);
+        assert!((t.duration() - 2.0 - t.switch_time).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_maneuver_that_starts_with_the_locked_pair_needs_no_switch_before_it() {
+        let timing = SwitchTiming::default();
+        // [1,2,3,4] ends with 3,4 locked; [3,4,1,2] starts with it, [1,3,2,4] does not.
+        let chained = Tally::of(&[leg(0, 1.0, 0.1), leg(5, 1.0, 0.2)], &timing);
+        let broken = Tally::of(&[leg(0, 1.0, 0.1), leg(1, 1.0, 0.2)], &timing);
+        assert_eq!(chained.pair_switches(), 2);
+        assert_eq!(broken.pair_switches(), 3);
+        assert!(broken.duration() > chained.duration());
+        assert_eq!(chained.min_margin, 0.1);
+    }
+
+    #[test]
+    fn keys_order_lexicographically() {
+        let timing = SwitchTiming::default();
+        let slow_safe = Tally::of(&[leg(0, 9.0, 0.2)], &timing);
+        let fast_risky = Tally::of(&[leg(0, 1.0, 0.03)], &timing);
+        let k = |o, t: &Tally| key(o, t, 0.05);
+        assert!(k(Objective::Time, &fast_risky).improves_on(&k(Objective::Time, &slow_safe)));
+        assert!(k(Objective::Safe, &slow_safe).improves_on(&k(Objective::Safe, &fast_risky)));
+        assert!(k(Objective::Margin, &slow_safe).improves_on(&k(Objective::Margin, &fast_risky)));
+        assert!(!k(Objective::Time, &slow_safe).improves_on(&k(Objective::Time, &slow_safe)));
+        assert_eq!(
+            k(Objective::Switches, &slow_safe).compare(&k(Objective::Switches, &fast_risky)),
+            Ordering::Greater
+        );
+    }
+
+    #[test]
+    fn names_round_trip() {
+        for o in Objective::ALL {
+            assert_eq!(Objective::from_name(o.name()), Some(o));
+        }
+        assert_eq!(Objective::default(), Objective::Safe);
+    }
+}
