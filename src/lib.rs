@@ -1,7 +1,7 @@
 //! rbrps: kinematics, maneuvers, roadmap planning, Rerun recordings and rig control for the 4-RbRPS
 //! reconfigurable parallel robot (Grosch, Di Gregorio, López, Thomas).
 //!
-//! The pure core — [`model`] → [`kinematics`] → [`maneuver`] → [`roadmap`] → [`plan`], each depending only
+//! The pure core — [`geometry`] (the pose) → [`model`] → [`kinematics`] → [`maneuver`] → [`roadmap`] → [`plan`], each depending only
 //! on those before it — knows nothing about the command line, Rerun, iceoryx2 or serial ports; [`check`] sums a
 //! model up from the roadmap's point of view (the `rbrps check` report). Around it:
 //! `rig` (the controller, the executor, the iceoryx2 link and the servo card), `viz` (Rerun recordings),
@@ -14,6 +14,7 @@
 // The pure core: no adapter dependency.
 pub mod check;
 pub mod fsutil;
+pub mod geometry;
 pub mod kinematics;
 pub mod maneuver;
 pub mod model;

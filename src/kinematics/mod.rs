@@ -9,8 +9,8 @@ mod collision;
 mod fk;
 mod ik;
 mod lines;
+mod load;
 mod pair;
-mod pose;
 mod singularity;
 
 pub use assembly::{
@@ -23,5 +23,7 @@ pub use ik::{
 };
 pub use lines::{LineMatrix, line_matrix};
 pub use pair::{LockedPair, ParsePairError};
-pub use pose::{Pose, wrap_angle};
+// The pose lives below the model and the kinematics (the model's home is one); re-exported where it is used.
+pub use crate::geometry::{Pose, wrap_angle};
+pub use load::check_home_closes;
 pub use singularity::{Singularity, k_parameters, objective_n, singularity};

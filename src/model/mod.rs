@@ -3,6 +3,9 @@
 //! `RobotModel` is rbrps's own type. It knows nothing of URDF beyond the names of the joints it came
 //! from (kept so that recordings can animate the URDF); [`urdf`] is the conversion layer that builds it from a
 //! URDF file, and [`RobotModel::builtin`] gives the robot in `urdf/4rbrps.urdf`, embedded in the binary.
+//! The model imports nothing from the kinematics: loading a model also checks that its loop closes at the home
+//! pose, which takes the inverse kinematics, so the loaders (`builtin`, `from_urdf_file`, `from_urdf_str`) are
+//! defined in `kinematics::load`, above both.
 //! Kinematics, maneuvers and the planner only ever see a `RobotModel`.
 
 mod error;
@@ -10,7 +13,7 @@ pub mod urdf;
 
 pub use error::{ModelError, ModelErrorKind};
 
-use crate::kinematics::Pose;
+use crate::geometry::{Pose, wrap_angle};
 use nalgebra::Vector3;
 use sha2::{Digest, Sha256};
 
@@ -44,7 +47,7 @@ impl LegJoints {
     /// The URDF joint positions `(q_lock, q_swing, q_slide)` for the absolute `phi`, `theta`, `d`.
     pub fn positions(&self, phi: f64, theta: f64, d: f64) -> [f64; 3] {
         [
-            crate::kinematics::wrap_angle(phi - self.phi_offset) * self.phi_sign,
+            wrap_angle(phi - self.phi_offset) * self.phi_sign,
             (theta - self.theta_offset) * self.theta_sign,
             d - self.length_offset,
         ]
@@ -104,31 +107,6 @@ pub struct RobotModel {
 }
 
 impl RobotModel {
-    /// The default robot, `urdf/4rbrps.urdf` as embedded in the binary.
-    pub fn builtin() -> Self {
-        Self::from_urdf_str(BUILTIN_URDF, BUILTIN_URDF_NAME)
-            .expect("the built-in URDF is checked by the test suite")
-    }
-
-    /// Loads a model from a URDF file.
-    pub fn from_urdf_file(path: impl AsRef<std::path::Path>) -> Result<Self, ModelError> {
-        let path = path.as_ref();
-        let name = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| ModelError { source_name: name.clone(), kind: ModelErrorKind::Io(e.to_string()) })?;
-        Self::from_urdf_str(&text, &name)
-    }
-
-    /// The model in the URDF file `path`, or the built-in one when there is none (what `--urdf` does).
-    pub fn from_urdf_file_or_builtin(path: Option<impl AsRef<std::path::Path>>) -> Result<Self, ModelError> {
-        path.map_or_else(|| Ok(Self::builtin()), Self::from_urdf_file)
-    }
-
-    /// Loads a model from URDF text; `source_name` names it in errors.
-    pub fn from_urdf_str(text: &str, source_name: &str) -> Result<Self, ModelError> {
-        urdf::model_from_urdf(text).map_err(|kind| ModelError { source_name: source_name.to_string(), kind })
-    }
-
     /// A length scale of the robot (the platform radius), used to weigh rotations against translations.
     pub fn characteristic_length(&self) -> f64 {
         self.platform_radius

@@ -8,7 +8,7 @@
 //! listed in the README ("URDF conventions"); every deviation is a [`ModelErrorKind`] naming the joint.
 
 use super::{LEGS, Leg, LegJoints, ModelErrorKind, RobotModel};
-use crate::kinematics::{Pose, inverse_position};
+use crate::geometry::Pose;
 use nalgebra::Vector3;
 use urdf_rs::{Geometry, Joint, JointType, Robot};
 
@@ -35,14 +35,13 @@ pub struct Extension {
     pub legs: Vec<LegExtension>,
 }
 
-/// Parses the URDF text and its `<rbrps>` element, then converts.
+/// Parses the URDF text and its `<rbrps>` element, then converts. Does not check that the loop closes at
+/// home: the loaders do ([`RobotModel::from_urdf_str`], `kinematics::check_home_closes`).
 pub fn model_from_urdf(text: &str) -> Result<RobotModel, ModelErrorKind> {
     let robot =
         urdf_rs::read_from_string(text).map_err(|e| ModelErrorKind::Urdf(one_line(&e.to_string())))?;
     let ext = Extension::parse(text)?;
-    let model = RobotModel::try_from((&robot, &ext))?;
-    check_home_closes(&model)?;
-    Ok(model)
+    RobotModel::try_from((&robot, &ext))
 }
 
 fn one_line(s: &str) -> String {
@@ -405,14 +404,4 @@ fn disc_radius(robot: &Robot, link: &str) -> Option<f64> {
             _ => None,
         },
     )
-}
-
-/// The home pose must be reachable: every leg's tip meets its anchor within the joint ranges.
-fn check_home_closes(model: &RobotModel) -> Result<(), ModelErrorKind> {
-    let ik = inverse_position(model, &model.home);
-    if ik.violations.is_empty() {
-        return Ok(());
-    }
-    let list: Vec<String> = ik.violations.iter().map(|v| v.to_string()).collect();
-    Err(ModelErrorKind::LoopNotClosed(list.join("; ")))
 }

@@ -1,0 +1,48 @@
+//! Loading a robot model: the URDF conversion (`model::urdf`, which knows no kinematics) followed by the
+//! check that the loop closes at the home pose, which takes the inverse kinematics. These loaders are
+//! `RobotModel`'s own constructors, defined here, above both the model and the kinematics, so that the model
+//! imports nothing from the kinematics.
+
+use super::inverse_position;
+use crate::model::urdf::model_from_urdf;
+use crate::model::{BUILTIN_URDF, BUILTIN_URDF_NAME, ModelError, ModelErrorKind, RobotModel};
+
+impl RobotModel {
+    /// The default robot, `urdf/4rbrps.urdf` as embedded in the binary.
+    pub fn builtin() -> Self {
+        Self::from_urdf_str(BUILTIN_URDF, BUILTIN_URDF_NAME)
+            .expect("the built-in URDF is checked by the test suite")
+    }
+
+    /// Loads a model from a URDF file.
+    pub fn from_urdf_file(path: impl AsRef<std::path::Path>) -> Result<Self, ModelError> {
+        let path = path.as_ref();
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| ModelError { source_name: name.clone(), kind: ModelErrorKind::Io(e.to_string()) })?;
+        Self::from_urdf_str(&text, &name)
+    }
+
+    /// The model in the URDF file `path`, or the built-in one when there is none (what `--urdf` does).
+    pub fn from_urdf_file_or_builtin(path: Option<impl AsRef<std::path::Path>>) -> Result<Self, ModelError> {
+        path.map_or_else(|| Ok(Self::builtin()), Self::from_urdf_file)
+    }
+
+    /// Loads a model from URDF text; `source_name` names it in errors.
+    pub fn from_urdf_str(text: &str, source_name: &str) -> Result<Self, ModelError> {
+        let named = |kind| ModelError { source_name: source_name.to_string(), kind };
+        let model = model_from_urdf(text).map_err(named)?;
+        check_home_closes(&model).map_err(named)?;
+        Ok(model)
+    }
+}
+
+/// The home pose must be reachable: every leg's tip meets its anchor within the joint ranges.
+pub fn check_home_closes(model: &RobotModel) -> Result<(), ModelErrorKind> {
+    let ik = inverse_position(model, &model.home);
+    if ik.violations.is_empty() {
+        return Ok(());
+    }
+    let list: Vec<String> = ik.violations.iter().map(|v| v.to_string()).collect();
+    Err(ModelErrorKind::LoopNotClosed(list.join("; ")))
+}
