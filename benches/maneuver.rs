@@ -1,5 +1,6 @@
 //! Candidate-maneuver evaluations (via pose + ValidPath + cost for one order) on pose pairs drawn from the
-//! paper's sampling region, with the paper's solver, the robust one (default) and the family search.
+//! paper's sampling region, with the paper's solver, the robust one with the limit search (default), its
+//! first via pose alone (the default before the limit search) and the family search.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use rand::{SeedableRng, rngs::StdRng};
@@ -22,7 +23,8 @@ fn bench(c: &mut Criterion) {
     g.throughput(Throughput::Elements(1));
     for (name, via, search) in [
         ("paper", ViaMethod::Paper, ViaSearch::Local),
-        ("robust", ViaMethod::Robust, ViaSearch::Local),
+        ("robust", ViaMethod::Robust, ViaSearch::WithinLimits),
+        ("robust_first_point_only", ViaMethod::Robust, ViaSearch::Local),
         ("family", ViaMethod::Robust, ViaSearch::Family),
     ] {
         let opts = ManeuverOptions { via, search, ..Default::default() };
@@ -34,7 +36,7 @@ fn bench(c: &mut Criterion) {
             b.iter(|| {
                 k = (k + 1) % (ps.len() * 6);
                 let (a, z) = &ps[k / 6];
-                black_box(candidate(&m, Order::ALL[k % 6], a, z, &opts).status)
+                black_box(candidate(&m, Order::ALL[k % 6], a, z, &opts).status())
             })
         });
     }

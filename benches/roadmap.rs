@@ -1,7 +1,8 @@
 //! Roadmap benchmarks (a plain benchmark binary: each build takes seconds, so it is timed whole):
 //! the paper-scale roadmap (100 samples, all pairs, intermediates), and k = 10 nearest-neighbour roadmaps of
 //! 100, 1,000 and 10,000 samples with the query time on the largest. Run: `cargo bench --bench roadmap`
-//! (set `RBRPS_BENCH_MAX=1000` to skip the 10,000-sample build).
+//! (set `RBRPS_BENCH_MAX=1000` to skip the 10,000-sample build, `RBRPS_BENCH_SOLVERS=1` for Table II and the
+//! paper-scale build time with each via-pose solver).
 
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 use rbrps::kinematics::Pose;
@@ -13,6 +14,53 @@ fn timed(model: &RobotModel, opts: &BuildOptions) -> (Roadmap, f64) {
     let t = Instant::now();
     let r = build(model, opts, &|_, _| {}).expect("the sampling box is admissible");
     (r, t.elapsed().as_secs_f64())
+}
+
+/// CPU seconds used by this process so far (all threads, user and system): less sensitive than the wall
+/// time to other work on the machine.
+fn cpu_seconds() -> f64 {
+    // SAFETY: getrusage only writes the struct it is given.
+    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+    unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) };
+    let t = |v: libc::timeval| v.tv_sec as f64 + v.tv_usec as f64 * 1e-6;
+    t(u.ru_utime) + t(u.ru_stime)
+}
+
+/// Table II and the build time of the paper-scale roadmap with each via-pose solver, one build each.
+fn solvers(model: &RobotModel, paper: &BuildOptions) {
+    use rbrps::maneuver::{ManeuverOptions, ViaMethod, ViaSearch};
+    let solvers = [
+        ("default", ViaMethod::Robust, ViaSearch::WithinLimits),
+        ("first via pose only (before)", ViaMethod::Robust, ViaSearch::Local),
+        ("--family", ViaMethod::Robust, ViaSearch::Family),
+        ("--via paper", ViaMethod::Paper, ViaSearch::Local),
+    ];
+    for (name, via, search) in solvers {
+        let opts = BuildOptions { maneuver: ManeuverOptions { via, search, ..paper.maneuver }, ..*paper };
+        let cpu = cpu_seconds();
+        let (r, wall) = timed(model, &opts);
+        let cpu = cpu_seconds() - cpu;
+        let s = r.stats;
+        let mean = r.edges.iter().map(|e| e.cost).sum::<f64>() / r.edges.len().max(1) as f64;
+        println!(
+            "{name}: {wall:.2} s ({cpu:.2} CPU s); direct connections {} of {}, intermediates {}, evaluated connections {}, \
+             failed direct {}, failed after intermediate {}, established {}, maneuvers {} discarded {} \
+             (joint limits {}, no convergence {}, collisions {}, other {}), mean edge cost {mean:.3}",
+            s.possible_direct_connections - s.failed_direct_connections,
+            s.possible_direct_connections,
+            s.intermediate_configurations,
+            s.evaluated_connections,
+            s.failed_direct_connections,
+            s.failed_after_intermediate,
+            s.established_connections,
+            s.maneuvers_evaluated,
+            s.maneuvers_discarded,
+            s.discarded_joint_limits,
+            s.discarded_no_convergence,
+            s.discarded_collision,
+            s.discarded_other,
+        );
+    }
 }
 
 fn main() {
@@ -38,28 +86,8 @@ fn main() {
         r.nodes.len(),
         r.edges.len()
     );
-    if std::env::var("RBRPS_BENCH_FAMILY").is_ok() {
-        // Beyond the paper: the family search for the via pose, against the local robust via pose.
-        let family = BuildOptions {
-            maneuver: rbrps::maneuver::ManeuverOptions {
-                search: rbrps::maneuver::ViaSearch::Family,
-                ..paper.maneuver
-            },
-            ..paper
-        };
-        let (f, wall) = timed(&model, &family);
-        let mean = |r: &Roadmap| r.edges.iter().map(|e| e.cost).sum::<f64>() / r.edges.len().max(1) as f64;
-        let direct_ok = |r: &Roadmap| r.stats.possible_direct_connections - r.stats.failed_direct_connections;
-        println!(
-            "family search, paper scale: {wall:.1} s; direct connections {} (local: {}), failed after \
-             intermediate {} (local: {}), mean edge cost {:.3} (local: {:.3})",
-            direct_ok(&f),
-            direct_ok(&r),
-            f.stats.failed_after_intermediate,
-            r.stats.failed_after_intermediate,
-            mean(&f),
-            mean(&r)
-        );
+    if std::env::var("RBRPS_BENCH_SOLVERS").is_ok() {
+        solvers(&model, &paper);
     }
     let max: usize = std::env::var("RBRPS_BENCH_MAX").ok().and_then(|v| v.parse().ok()).unwrap_or(10_000);
     let mut largest = None;

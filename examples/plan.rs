@@ -20,7 +20,7 @@ fn maneuver_then_plan(model: &RobotModel, a: &Pose, b: &Pose, samples: usize) ->
     let (ca, cb) = (Configuration::at(model, a), Configuration::at(model, b));
     let m = best_via_pose(model, &ca, &cb, &ManeuverOptions::default());
     for c in &m.candidates {
-        println!("{} {:<15} cost {:?}", c.order, c.status.as_str(), c.cost);
+        println!("{} {:<15} cost {:?}", c.order, c.status().as_str(), c.valid().map(|v| v.cost));
     }
     let opts = BuildOptions { samples, ..BuildOptions::paper(model) };
     let roadmap = build(model, &opts, &|_, _| {}).expect("the default box has admissible samples");

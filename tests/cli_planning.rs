@@ -83,24 +83,13 @@ fn a_truncated_roadmap_file_is_refused() {
 
 #[test]
 fn no_path_is_exit_1_and_says_what_was_tried() {
-    // Spherical joints so stiff that no maneuver fits: the via poses need tilts they cannot take.
+    // A singularity threshold that no motion keeps (an inverse condition number of 0.9 along the whole
+    // path): every maneuver is `singular`, so nothing connects. (Stiffer joints no longer do it: the via
+    // pose search moves within the family of via poses to heights and tilts they can take.)
     let dir = tempfile::tempdir().unwrap();
-    let stiff = dir.path().join("stiff.urdf");
-    std::fs::write(
-        &stiff,
-        rbrps::model::BUILTIN_URDF.replace(r#"sphere_cone="1.00""#, r#"sphere_cone="0.55""#),
-    )
-    .unwrap();
     let plan = dir.path().join("plan.json");
-    let out = rbrps(&[
-        "plan",
-        "--urdf",
-        stiff.to_str().unwrap(),
-        "--samples",
-        "6",
-        "--out",
-        plan.to_str().unwrap(),
-    ]);
+    let out =
+        rbrps(&["plan", "--samples", "6", "--singular-threshold", "0.9", "--out", plan.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
     assert!(stderr(&out).contains("no path: the start connects to"), "{}", stderr(&out));
     assert!(!plan.exists(), "no plan file for a failed query");

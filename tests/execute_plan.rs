@@ -74,8 +74,8 @@ fn json(out: &str) -> serde_json::Value {
 /// Appends the best maneuver (Algorithm 1) from `from` to `to`: lock, drive to the via pose, lock, drive.
 fn maneuver(model: &RobotModel, from: &Configuration, to: &Configuration, steps: &mut Vec<Step>) {
     let m = best_via_pose(model, from, to, &ManeuverOptions::default());
-    let best = m.best().expect("a valid maneuver");
-    let via = best.via.expect("a via pose");
+    let (order, best) = m.best().expect("a valid maneuver");
+    let via = best.via;
     let drive = |a: &Configuration, b: &Configuration| Step::Drive {
         drive: Drive {
             lengths: b.lengths,
@@ -83,9 +83,9 @@ fn maneuver(model: &RobotModel, from: &Configuration, to: &Configuration, steps:
             duration: Some(drive_duration(model, &a.lengths, &b.lengths)),
         },
     };
-    steps.push(Step::Lock { lock: best.order.first.one_based() });
+    steps.push(Step::Lock { lock: order.first.one_based() });
     steps.push(drive(from, &via));
-    steps.push(Step::Lock { lock: best.order.second.one_based() });
+    steps.push(Step::Lock { lock: order.second.one_based() });
     steps.push(drive(&via, to));
 }
 

@@ -16,15 +16,6 @@ use rbrps::model::RobotModel;
 
 use common::region_pose as sample;
 
-fn replay_candidate(m: &RobotModel, c: &Candidate, start: &Configuration, goal: &Configuration) {
-    let lim = replay::Limits(m);
-    let via = c.via.expect("valid candidates have a via pose");
-    let at_via = lim.drive(&start.pose, c.order.first, &start.lengths, &via.lengths, 300);
-    assert!(at_via.distance(&via.pose, 0.1) < 1e-7, "{}: replay reaches the via pose", c.order);
-    let at_goal = lim.drive(&at_via, c.order.second, &via.lengths, &goal.lengths, 300);
-    assert!(at_goal.distance(&goal.pose, 0.1) < 1e-7, "{}: replay reaches the goal", c.order);
-}
-
 #[test]
 fn every_valid_maneuver_replays_to_the_goal_within_limits() {
     let m = RobotModel::builtin();
@@ -33,13 +24,14 @@ fn every_valid_maneuver_replays_to_the_goal_within_limits() {
     for _ in 0..24 {
         let (a, b) = (Configuration::at(&m, &sample(&mut rng)), Configuration::at(&m, &sample(&mut rng)));
         let man = best_via_pose(&m, &a, &b, &ManeuverOptions::default());
-        for c in man.candidates.iter().filter(|c| c.status == Status::Valid) {
-            replay_candidate(&m, c, &a, &b);
+        for c in man.candidates.iter().filter(|c| c.status() == Status::Valid) {
+            replay::candidate(&m, c, &a, &b);
             replayed += 1;
         }
-        if let Some(best) = man.best() {
-            let min = man.candidates.iter().filter_map(|c| c.cost).fold(f64::INFINITY, f64::min);
-            assert_eq!(best.cost, Some(min), "the best is the valid one with the lowest cost");
+        if let Some((_, best)) = man.best() {
+            let min =
+                man.candidates.iter().filter_map(|c| c.valid()).map(|v| v.cost).fold(f64::INFINITY, f64::min);
+            assert_eq!(best.cost, min, "the best is the valid one with the lowest cost");
         }
     }
     assert!(replayed >= 10, "only {replayed} valid maneuvers to replay");
@@ -55,7 +47,7 @@ fn find_valid(
     for _ in 0..400 {
         let (a, b) = (Configuration::at(m, &sample(&mut rng)), Configuration::at(m, &sample(&mut rng)));
         let man = best_via_pose(m, &a, &b, &ManeuverOptions::default());
-        if let Some(c) = man.candidates.iter().find(|c| c.status == Status::Valid && property(c, &a, &b)) {
+        if let Some(c) = man.candidates.iter().find(|c| c.status() == Status::Valid && property(c, &a, &b)) {
             return (*c, a, b);
         }
     }
@@ -69,7 +61,7 @@ fn recheck(
     b: &Configuration,
     path: &PathOptions,
 ) -> Status {
-    match valid_path(m, c.order, a, &c.via.unwrap(), b, path) {
+    match valid_path(m, c.order, a, c.via().unwrap(), b, path) {
         Ok(_) => Status::Valid,
         Err(s) => s,
     }
@@ -79,7 +71,7 @@ fn recheck(
 fn a_via_pose_in_another_assembly_mode_is_a_branch_jump() {
     let m = RobotModel::builtin();
     let (c, a, b) = find_valid(&m, 1, |_, _, _| true);
-    let via = c.via.unwrap();
+    let via = *c.via().unwrap();
     let closure = rbrps::kinematics::closure_at(&m, &via.pose, c.order.first);
     let other = assembly_modes(&m, &closure)
         .into_iter()
@@ -95,10 +87,10 @@ fn a_via_pose_in_another_assembly_mode_is_a_branch_jump() {
 fn a_stroke_exceeded_at_the_via_pose_is_joint_limits() {
     let mut m = RobotModel::builtin();
     let longer = |c: &Candidate, a: &Configuration, b: &Configuration| {
-        (0..4).any(|k| c.via.unwrap().lengths[k] > a.lengths[k].max(b.lengths[k]) + 1e-3)
+        (0..4).any(|k| c.via().unwrap().lengths[k] > a.lengths[k].max(b.lengths[k]) + 1e-3)
     };
     let (c, a, b) = find_valid(&m, 2, longer);
-    let via = c.via.unwrap();
+    let via = *c.via().unwrap();
     let k = (0..4).find(|&k| via.lengths[k] > a.lengths[k].max(b.lengths[k]) + 1e-3).unwrap();
     // A shorter actuator that still reaches start and goal but not the via pose.
     m.legs[k].stroke[1] = 0.5 * (via.lengths[k] + a.lengths[k].max(b.lengths[k]));
@@ -121,13 +113,14 @@ fn thick_legs_that_touch_at_the_via_pose_are_a_collision() {
     };
     let model = m.clone();
     let pick = |c: &Candidate, a: &Configuration, b: &Configuration| {
-        let (da, db, dv) = (axes(&model, &a.pose), axes(&model, &b.pose), axes(&model, &c.via.unwrap().pose));
+        let (da, db, dv) =
+            (axes(&model, &a.pose), axes(&model, &b.pose), axes(&model, &c.via().unwrap().pose));
         let ends = da.iter().chain(&db).flatten().fold(f64::INFINITY, |x, y| x.min(*y));
         let via = dv.iter().flatten().fold(f64::INFINITY, |x, y| x.min(*y));
         via < ends - 0.0005
     };
     let (c, a, b) = find_valid(&m, 3, pick);
-    let (da, db, dv) = (axes(&m, &a.pose), axes(&m, &b.pose), axes(&m, &c.via.unwrap().pose));
+    let (da, db, dv) = (axes(&m, &a.pose), axes(&m, &b.pose), axes(&m, &c.via().unwrap().pose));
     let ends = da.iter().chain(&db).flatten().fold(f64::INFINITY, |x, y| x.min(*y));
     let via = dv.iter().flatten().fold(f64::INFINITY, |x, y| x.min(*y));
     for leg in &mut m.legs {
@@ -140,7 +133,7 @@ fn thick_legs_that_touch_at_the_via_pose_are_a_collision() {
 fn a_margin_below_the_threshold_is_singular() {
     let m = RobotModel::builtin();
     let (c, a, b) = find_valid(&m, 4, |_, _, _| true);
-    let path = PathOptions { singular_threshold: c.min_margin.unwrap() + 1e-3, ..Default::default() };
+    let path = PathOptions { singular_threshold: c.valid().unwrap().min_margin + 1e-3, ..Default::default() };
     assert_eq!(recheck(&m, &c, &a, &b, &path), Status::Singular);
 }
 
@@ -178,9 +171,9 @@ fn the_papers_newton_does_not_converge_where_the_robust_solver_does() {
     let paper = ManeuverOptions { via: rbrps::maneuver::ViaMethod::Paper, ..Default::default() };
     let p = best_via_pose(&m, &a, &b, &paper);
     let r = best_via_pose(&m, &a, &b, &ManeuverOptions::default());
-    assert!(p.candidates.iter().all(|c| c.status == Status::NoConvergence));
+    assert!(p.candidates.iter().all(|c| c.status() == Status::NoConvergence));
     assert!(r.best.is_some());
     for c in &r.candidates {
-        assert_eq!(Status::ALL.iter().filter(|s| **s == c.status).count(), 1, "one status per candidate");
+        assert_eq!(Status::ALL.iter().filter(|s| **s == c.status()).count(), 1, "one status per candidate");
     }
 }

@@ -5,7 +5,8 @@ use super::{Cli, CliResult, Failure, parse_pose};
 use anyhow::anyhow;
 use rbrps::kinematics::{Pose, inverse_position};
 use rbrps::maneuver::{
-    Candidate, Configuration, CostKind, ManeuverOptions, ViaMethod, ViaSearch, best_via_pose,
+    Candidate, Configuration, CostKind, Heights, ManeuverOptions, Searched, ViaMethod, ViaSearch,
+    best_via_pose,
 };
 use rbrps::model::RobotModel;
 use serde::Serialize;
@@ -20,7 +21,7 @@ pub struct ManeuverArgs {
     /// Via-pose solver: `robust` (Levenberg–Marquardt, several seeds) or `paper` (Newton from the start).
     #[arg(long, value_enum, default_value_t = ViaArg::Robust)]
     pub via: ViaArg,
-    /// Search the 2-D family of via poses for the largest path margin (beyond the paper; slower).
+    /// Search the 2-D family of via poses for the valid one with the largest path margin (beyond the paper; much slower than the default, which takes the nearest via pose within the limits)
     #[arg(long)]
     pub family: bool,
     /// Singularity threshold: a path whose inverse condition number falls below it is `singular`.
@@ -51,7 +52,7 @@ impl ManeuverArgs {
                 ViaArg::Robust => ViaMethod::Robust,
                 ViaArg::Paper => ViaMethod::Paper,
             },
-            search: if self.family { ViaSearch::Family } else { ViaSearch::Local },
+            search: if self.family { ViaSearch::Family } else { ViaSearch::WithinLimits },
             cost: match self.cost {
                 CostArg::Paper => CostKind::Paper,
                 CostArg::Path => CostKind::Path,
@@ -83,17 +84,50 @@ pub struct CandidateJson {
     pub via_lengths: Option<[f64; 4]>,
     pub cost: Option<f64>,
     pub min_margin: Option<f64>,
+    /// Which part of the via family was searched (beyond SPEC §3's keys).
+    pub search: SearchJson,
+}
+
+/// [`Searched`] as JSON: `heights` is `"solver"`, `"all"` or the list of offsets tried.
+#[derive(Serialize)]
+pub struct SearchJson {
+    pub seeds: usize,
+    pub family_points: usize,
+    pub heights: serde_json::Value,
+    pub arc: f64,
+    pub mirror: bool,
+    pub within_limits: usize,
+    pub paths: usize,
+}
+
+impl From<&Searched> for SearchJson {
+    fn from(s: &Searched) -> Self {
+        Self {
+            seeds: s.seeds,
+            family_points: s.points,
+            heights: match s.heights {
+                Heights::Solver => "solver".into(),
+                Heights::All => "all".into(),
+                Heights::Offsets(dz) => dz.into(),
+            },
+            arc: s.arc,
+            mirror: s.mirror,
+            within_limits: s.within_limits,
+            paths: s.paths,
+        }
+    }
 }
 
 impl From<&Candidate> for CandidateJson {
     fn from(c: &Candidate) -> Self {
         Self {
             order: c.order.one_based(),
-            status: c.status.as_str(),
-            via: c.via.map(|v| v.pose.to_array()),
-            via_lengths: c.via.map(|v| v.lengths),
-            cost: c.cost,
-            min_margin: c.min_margin,
+            status: c.status().as_str(),
+            via: c.via().map(|v| v.pose.to_array()),
+            via_lengths: c.via().map(|v| v.lengths),
+            cost: c.valid().map(|v| v.cost),
+            min_margin: c.valid().map(|v| v.min_margin),
+            search: (&c.search).into(),
         }
     }
 }
@@ -129,7 +163,7 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &ManeuverCmd) -> CliResult {
         from: from.to_array(),
         to: to.to_array(),
         candidates: m.candidates.iter().map(CandidateJson::from).collect(),
-        best: m.best().map(CandidateJson::from),
+        best: m.best.map(|b| CandidateJson::from(&m.candidates[b])),
     };
     emit(cli.json, &json, || text(&json));
     Ok(())
@@ -137,15 +171,18 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &ManeuverCmd) -> CliResult {
 
 fn text(j: &ManeuverJson) -> String {
     let mut s = String::new();
-    let _ = writeln!(s, "{:<11} {:<15} {:>10} {:>9}  via pose", "order", "status", "cost", "margin");
+    let head = ("order", "status", "cost", "margin", "searched");
+    let _ =
+        writeln!(s, "{:<11} {:<15} {:>10} {:>9} {:>14}  via pose", head.0, head.1, head.2, head.3, head.4);
     for c in &j.candidates {
         let _ = writeln!(
             s,
-            "{:<11} {:<15} {:>10} {:>9}  {}",
+            "{:<11} {:<15} {:>10} {:>9} {:>14}  {}",
             format!("{:?}", c.order).replace(' ', ""),
             c.status,
             c.cost.map_or("-".into(), |v| format!("{v:.4}")),
             c.min_margin.map_or("-".into(), |v| format!("{v:.4}")),
+            format!("{} pts {} paths", c.search.family_points, c.search.paths),
             c.via.map_or("-".into(), |v| list(&v, 4))
         );
     }

@@ -1,9 +1,11 @@
 //! BestViaPose (Algorithm 1): the six orders, each with its status; the valid one with the lowest cost wins.
 
+use super::candidate::{Candidate, Configuration, Heights, Outcome, Searched, Valid};
 use super::path::{Drive, Motion, PathOptions, drive};
-use super::via::{ViaMethod, ViaTarget, via_family, via_pose};
+use super::search::within_limits;
+use super::via::{ViaMethod, ViaTarget, via_family, via_pose_newton, via_pose_robust};
 use super::{Order, Status};
-use crate::kinematics::{LockedPair, Pose, inverse_position, singularity};
+use crate::kinematics::{LockedPair, Pose, singularity};
 use crate::model::RobotModel;
 
 /// How a maneuver is priced.
@@ -19,8 +21,13 @@ pub enum CostKind {
 /// Which via pose to use for each order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum ViaSearch {
-    /// The local via pose of `method` (the paper's Candidate, or its robust version).
+    /// The first via pose of `method`; where it (at any height) or its path breaks a limit, the nearest
+    /// points of its family that are within every limit (module `search`). With `ViaMethod::Paper` the same
+    /// as `Local`: the paper's method stays the reference.
     #[default]
+    WithinLimits,
+    /// The first via pose of `method` alone (the paper's Candidate; rbrps's default before the limits were
+    /// part of the via-pose problem, kept for comparison).
     Local,
     /// Beyond the paper: search the 2-D family of via poses (the robust solver's distinct solutions, each
     /// at several heights) for the valid one with the largest path margin.
@@ -36,36 +43,6 @@ pub struct ManeuverOptions {
     pub path: PathOptions,
 }
 
-/// A configuration of SPEC §1: a pose with its lengths and phi.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Configuration {
-    pub pose: Pose,
-    pub lengths: [f64; 4],
-    pub phi: [f64; 4],
-}
-
-impl Configuration {
-    pub fn at(model: &RobotModel, pose: &Pose) -> Self {
-        let ik = inverse_position(model, pose);
-        Self { pose: *pose, lengths: ik.lengths(), phi: ik.phi() }
-    }
-}
-
-/// One candidate maneuver.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Candidate {
-    pub order: Order,
-    pub status: Status,
-    /// The via pose, when one was found.
-    pub via: Option<Configuration>,
-    /// The cost, for valid candidates.
-    pub cost: Option<f64>,
-    /// Smallest margin along both motions, for valid candidates.
-    pub min_margin: Option<f64>,
-    /// Tracking steps of both motions.
-    pub steps: usize,
-}
-
 /// All six candidates and the best.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Maneuver {
@@ -75,8 +52,10 @@ pub struct Maneuver {
 }
 
 impl Maneuver {
-    pub fn best(&self) -> Option<&Candidate> {
-        self.best.map(|b| &self.candidates[b])
+    /// The best order and its maneuver.
+    pub fn best(&self) -> Option<(Order, &Valid)> {
+        let c = &self.candidates[self.best?];
+        c.valid().map(|v| (c.order, v))
     }
 }
 
@@ -91,13 +70,13 @@ pub fn best_via_pose(
     let best = candidates
         .iter()
         .enumerate()
-        .filter(|(_, c)| c.status == Status::Valid)
-        .min_by(|a, b| a.1.cost.unwrap_or(f64::INFINITY).total_cmp(&b.1.cost.unwrap_or(f64::INFINITY)))
+        .filter_map(|(i, c)| c.valid().map(|v| (i, v.cost)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
         .map(|(i, _)| i);
     Maneuver { candidates, best }
 }
 
-/// Evaluates one order.
+/// Evaluates one order: its via pose by `opts.via` and `opts.search`, ValidPath and the cost.
 pub fn candidate(
     model: &RobotModel,
     order: Order,
@@ -106,65 +85,92 @@ pub fn candidate(
     opts: &ManeuverOptions,
 ) -> Candidate {
     let target = ViaTarget::new(&order, &start.phi, &goal.phi);
-    let fail = |status, via| Candidate { order, status, via, cost: None, min_margin: None, steps: 0 };
-    match opts.search {
-        ViaSearch::Local => {
-            let Some(via) = via_pose(model, &start.pose, &target, opts.via) else {
-                return fail(Status::NoConvergence, None);
-            };
-            evaluate_via(model, order, start, goal, &Configuration::at(model, &via), opts)
+    let (outcome, search) = match (opts.search, opts.via) {
+        (ViaSearch::Family, _) => family(model, order, start, goal, &target, opts),
+        (ViaSearch::WithinLimits, ViaMethod::Robust) => {
+            within_limits(model, order, start, goal, &target, opts)
         }
-        ViaSearch::Family => {
-            let mut best: Option<Candidate> = None;
-            let mut first_failure: Option<Candidate> = None;
-            for via in via_family(model, &start.pose, &target) {
-                for dz in [0.0, -0.01, 0.01, -0.02, 0.02] {
-                    let mut p = via;
-                    p.translation.z += dz;
-                    let c = evaluate_via(model, order, start, goal, &Configuration::at(model, &p), opts);
-                    if c.status == Status::Valid {
-                        if best.is_none_or(|b| c.min_margin > b.min_margin) {
-                            best = Some(c);
-                        }
-                    } else if first_failure.is_none() {
-                        first_failure = Some(c);
+        (ViaSearch::Local, _) | (ViaSearch::WithinLimits, ViaMethod::Paper) => {
+            let (via, seeds) = match opts.via {
+                ViaMethod::Paper => (via_pose_newton(model, &start.pose, &target), 1),
+                ViaMethod::Robust => via_pose_robust(model, &start.pose, &target),
+            };
+            let mut search = Searched::first(seeds, via.is_some());
+            let outcome = match via {
+                None => Outcome::Failed { status: Status::NoConvergence, via: None },
+                Some(via) => {
+                    search.paths = 1;
+                    let via = Configuration::at(model, &via);
+                    evaluate_via(model, order, start, goal, &via, opts)
+                        .map_or_else(|status| Outcome::Failed { status, via: Some(via) }, Outcome::Valid)
+                }
+            };
+            (outcome, search)
+        }
+    };
+    Candidate { order, outcome, search }
+}
+
+/// Heights tried around each solution by the family search (metres).
+const FAMILY_HEIGHTS: [f64; 5] = [0.0, -0.01, 0.01, -0.02, 0.02];
+
+/// The family search: every distinct solution of the robust seeds at five heights; the valid one with the
+/// largest path margin.
+fn family(
+    model: &RobotModel,
+    order: Order,
+    start: &Configuration,
+    goal: &Configuration,
+    target: &ViaTarget,
+    opts: &ManeuverOptions,
+) -> (Outcome, Searched) {
+    let solutions = via_family(model, &start.pose, target);
+    let mut search = Searched { heights: Heights::Offsets(&FAMILY_HEIGHTS), ..Searched::first(7, false) };
+    let mut best: Option<Valid> = None;
+    let mut first_failure: Option<Outcome> = None;
+    for via in solutions {
+        for dz in FAMILY_HEIGHTS {
+            let mut p = via;
+            p.translation.z += dz;
+            let c = Configuration::at(model, &p);
+            search.points += 1;
+            search.paths += 1;
+            match evaluate_via(model, order, start, goal, &c, opts) {
+                Ok(v) => {
+                    search.within_limits += 1;
+                    if best.is_none_or(|b| v.min_margin > b.min_margin) {
+                        best = Some(v);
                     }
                 }
+                Err(status) => {
+                    first_failure.get_or_insert(Outcome::Failed { status, via: Some(c) });
+                }
             }
-            let best = best.map(|mut b| {
-                b.cost = Some(cost(model, &b, opts.cost));
-                b
-            });
-            best.or(first_failure).unwrap_or_else(|| fail(Status::NoConvergence, None))
         }
     }
+    let outcome = best
+        .map(Outcome::Valid)
+        .or(first_failure)
+        .unwrap_or(Outcome::Failed { status: Status::NoConvergence, via: None });
+    (outcome, search)
 }
 
 /// ValidPath and Cost for a given via pose.
-fn evaluate_via(
+pub(super) fn evaluate_via(
     model: &RobotModel,
     order: Order,
     start: &Configuration,
     goal: &Configuration,
     via: &Configuration,
     opts: &ManeuverOptions,
-) -> Candidate {
-    let mut c =
-        Candidate { order, status: Status::Valid, via: Some(*via), cost: None, min_margin: None, steps: 0 };
-    match valid_path(model, order, start, via, goal, &opts.path) {
-        Ok((m1, m2)) => {
-            c.min_margin = Some(m1.min_margin.min(m2.min_margin));
-            c.steps = m1.steps + m2.steps;
-            let price = cost(model, &c, opts.cost);
-            if price.is_finite() {
-                c.cost = Some(price);
-            } else {
-                c.status = Status::Singular;
-            }
-        }
-        Err(status) => c.status = status,
+) -> Result<Valid, Status> {
+    let (m1, m2) = valid_path(model, order, start, via, goal, &opts.path)?;
+    let min_margin = m1.min_margin.min(m2.min_margin);
+    let price = cost(model, order, &via.pose, min_margin, opts.cost);
+    if !price.is_finite() {
+        return Err(Status::Singular);
     }
-    c
+    Ok(Valid { via: *via, cost: price, min_margin, steps: m1.steps + m2.steps })
 }
 
 /// The two motions of a maneuver through `via`.
@@ -198,16 +204,13 @@ pub fn valid_path(
     Ok((m1, m2))
 }
 
-/// The price of a valid candidate.
-fn cost(model: &RobotModel, c: &Candidate, kind: CostKind) -> f64 {
+/// The price of a valid maneuver through `via` with the smallest margin `min_margin` along its path.
+fn cost(model: &RobotModel, order: Order, via: &Pose, min_margin: f64, kind: CostKind) -> f64 {
     match kind {
-        CostKind::Paper => {
-            let via = c.via.expect("valid candidates have a via pose").pose;
-            [c.order.first, c.order.second]
-                .iter()
-                .map(|p| singularity(model, &via, *p).n.map_or(f64::INFINITY, |n| 1.0 / n))
-                .fold(0.0, f64::max)
-        }
-        CostKind::Path => 1.0 / c.min_margin.expect("valid candidates have a margin"),
+        CostKind::Paper => [order.first, order.second]
+            .iter()
+            .map(|p| singularity(model, via, *p).n.map_or(f64::INFINITY, |n| 1.0 / n))
+            .fold(0.0, f64::max),
+        CostKind::Path => 1.0 / min_margin,
     }
 }

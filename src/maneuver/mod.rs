@@ -1,19 +1,25 @@
 //! Maneuvers (paper §III): with four actuators the platform reaches a 6-DoF pose through a via pose — lock
 //! `i,j`, drive the lengths to the via pose, lock `k,l`, release `i,j`, drive to the goal (Fig. 3).
 //!
+//! The via poses of an order form a 2-D family (every height times a curve); the default search treats the
+//! joint limits at the via pose as part of the problem and moves within the family to the nearest via pose
+//! within them (module `search`).
+//!
 //! This module knows the kinematics and nothing else: no roadmap, no files, no command line, no rig.
 
 mod best;
+mod candidate;
+mod curve;
+mod heights;
 mod order;
 mod path;
+mod search;
 mod status;
 mod via;
 
-pub use best::{
-    Candidate, Configuration, CostKind, Maneuver, ManeuverOptions, ViaSearch, best_via_pose, candidate,
-    valid_path,
-};
+pub use best::{CostKind, Maneuver, ManeuverOptions, ViaSearch, best_via_pose, candidate, valid_path};
+pub use candidate::{Candidate, Configuration, Heights, Outcome, Searched, Valid};
 pub use order::Order;
 pub use path::{Drive, Motion, PathOptions, drive, margin};
 pub use status::Status;
-pub use via::{ViaMethod, ViaTarget, via_family, via_pose, via_pose_lm, via_pose_newton};
+pub use via::{ViaMethod, ViaTarget, via_family, via_pose, via_pose_lm, via_pose_newton, via_pose_robust};

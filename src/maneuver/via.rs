@@ -50,11 +50,15 @@ impl ViaTarget {
 }
 
 /// Converged when every phi residual is below this (radians).
-const TOLERANCE: f64 = 1e-11;
+pub(super) const TOLERANCE: f64 = 1e-11;
 
 /// Residuals `phi_n(X) − target_n` and their Jacobian w.r.t. the twist of [`Pose::perturbed`].
 #[inline]
-fn evaluate(model: &RobotModel, pose: &Pose, target: &ViaTarget) -> (Vector4<f64>, Matrix4x6<f64>) {
+pub(super) fn evaluate(
+    model: &RobotModel,
+    pose: &Pose,
+    target: &ViaTarget,
+) -> (Vector4<f64>, Matrix4x6<f64>) {
     let mut r = Vector4::zeros();
     let mut j = Matrix4x6::zeros();
     for (n, leg) in model.legs.iter().enumerate() {
@@ -73,15 +77,37 @@ fn evaluate(model: &RobotModel, pose: &Pose, target: &ViaTarget) -> (Vector4<f64
     (r, j)
 }
 
-/// The twist scaled so that rotations count like translations of one platform radius.
+/// `pose` moved by the twist `step` = (translation, rotation vector in world axes).
 #[inline]
-fn apply(pose: &Pose, step: &Vector6<f64>) -> Pose {
+pub(super) fn apply(pose: &Pose, step: &Vector6<f64>) -> Pose {
     pose.perturbed(&step.fixed_rows::<3>(0).into_owned(), &step.fixed_rows::<3>(3).into_owned())
+}
+
+/// A twist in scaled units: rotations times `length` (so that they count like translations of one
+/// platform radius).
+#[inline]
+pub(super) fn scaled(step: &Vector6<f64>, length: f64) -> Vector6<f64> {
+    let mut s = *step;
+    for c in 3..6 {
+        s[c] *= length;
+    }
+    s
+}
+
+/// `pose` moved by a twist given in scaled units.
+#[inline]
+pub(super) fn apply_scaled(pose: &Pose, step: &Vector6<f64>, length: f64) -> Pose {
+    apply(pose, &scaled(step, 1.0 / length))
 }
 
 /// Minimum-norm step `−Jᵀ (J Jᵀ + λ I)⁻¹ r` in the scaled variables (moments over the platform radius).
 #[inline]
-fn min_norm_step(j: &Matrix4x6<f64>, r: &Vector4<f64>, lambda: f64, length: f64) -> Option<Vector6<f64>> {
+pub(super) fn min_norm_step(
+    j: &Matrix4x6<f64>,
+    r: &Vector4<f64>,
+    lambda: f64,
+    length: f64,
+) -> Option<Vector6<f64>> {
     let mut js = *j;
     for row in 0..4 {
         for c in 3..6 {
@@ -175,15 +201,23 @@ pub fn via_family(model: &RobotModel, start: &Pose, target: &ViaTarget) -> Vec<P
     found
 }
 
+/// The robust solver's via pose (the start seed first, then the closest of the tilted seeds') and how many
+/// seeds it tried.
+pub fn via_pose_robust(model: &RobotModel, start: &Pose, target: &ViaTarget) -> (Option<Pose>, usize) {
+    if let Some(p) = via_pose_lm(model, start, target) {
+        return (Some(p), 1);
+    }
+    let length = model.characteristic_length();
+    let best = tilted_seeds(start)
+        .filter_map(|s| via_pose_lm(model, &s, target))
+        .min_by(|a, b| a.distance(start, length).total_cmp(&b.distance(start, length)));
+    (best, 1 + SEED_DIRECTIONS)
+}
+
 /// The via pose by `method`: for `Robust`, the start seed first, then the closest of the tilted seeds'.
 pub fn via_pose(model: &RobotModel, start: &Pose, target: &ViaTarget, method: ViaMethod) -> Option<Pose> {
     match method {
         ViaMethod::Paper => via_pose_newton(model, start, target),
-        ViaMethod::Robust => via_pose_lm(model, start, target).or_else(|| {
-            let length = model.characteristic_length();
-            tilted_seeds(start)
-                .filter_map(|s| via_pose_lm(model, &s, target))
-                .min_by(|a, b| a.distance(start, length).total_cmp(&b.distance(start, length)))
-        }),
+        ViaMethod::Robust => via_pose_robust(model, start, target).0,
     }
 }

@@ -10,7 +10,7 @@
 use super::sampling::{SamplingBox, admissible, draw_admissible};
 use super::{Edge, Neighbours, Node, NodeKind, Roadmap, Stats, neighbour_pairs};
 use crate::kinematics::Pose;
-use crate::maneuver::{Configuration, Maneuver, ManeuverOptions, Status, best_via_pose};
+use crate::maneuver::{Configuration, Maneuver, ManeuverOptions, Order, Status, Valid, best_via_pose};
 use crate::model::RobotModel;
 use rand::{RngExt, SeedableRng, rngs::StdRng};
 use rayon::prelude::*;
@@ -68,7 +68,7 @@ fn count(stats: &mut Stats, m: &Maneuver) {
     stats.evaluated_connections += 1;
     stats.maneuvers_evaluated += m.candidates.len();
     for c in &m.candidates {
-        match c.status {
+        match c.status() {
             Status::Valid => continue,
             Status::JointLimits => stats.discarded_joint_limits += 1,
             Status::NoConvergence => stats.discarded_no_convergence += 1,
@@ -121,15 +121,8 @@ fn connect(
     Outcome::Intermediate { direct, mid: mid.map(Box::new) }
 }
 
-fn edge(a: usize, b: usize, m: &Maneuver) -> Edge {
-    let best = m.best().expect("only connected maneuvers become edges");
-    Edge {
-        a,
-        b,
-        order: best.order,
-        via: best.via.expect("valid candidates have a via pose").pose,
-        cost: best.cost.expect("valid candidates have a cost"),
-    }
+fn edge(a: usize, b: usize, (order, best): (Order, &Valid)) -> Edge {
+    Edge { a, b, order, via: best.via.pose, cost: best.cost }
 }
 
 /// Builds the roadmap; `progress(done, total)` is called as neighbour pairs finish (from worker threads).
@@ -167,8 +160,8 @@ pub fn build(
         match outcome {
             Outcome::Direct(m) => {
                 count(&mut stats, m);
-                match m.best {
-                    Some(_) => edges.push(edge(i, j, m)),
+                match m.best() {
+                    Some(best) => edges.push(edge(i, j, best)),
                     None => stats.failed_direct_connections += 1,
                 }
             }
@@ -181,12 +174,12 @@ pub fn build(
                 };
                 count(&mut stats, m1);
                 count(&mut stats, m2);
-                if m1.best.is_some() && m2.best.is_some() {
+                if let (Some(b1), Some(b2)) = (m1.best(), m2.best()) {
                     let k = nodes.len();
                     nodes.push(Node { pose: *p, kind: NodeKind::Intermediate });
                     stats.intermediate_configurations += 1;
-                    edges.push(edge(i, k, m1));
-                    edges.push(edge(k, j, m2));
+                    edges.push(edge(i, k, b1));
+                    edges.push(edge(k, j, b2));
                 } else {
                     stats.failed_after_intermediate += 1;
                 }

@@ -95,7 +95,9 @@ fn options_in(f: &FileOptions) -> Result<BuildOptions, RoadmapFileError> {
     };
     let mut maneuver = ManeuverOptions {
         via: if f.via == "paper" { ViaMethod::Paper } else { ViaMethod::Robust },
-        search: if f.family { ViaSearch::Family } else { ViaSearch::Local },
+        // `ViaSearch::Local` (the first via pose alone) is a comparison setting of the benchmarks and is not
+        // recorded: a file says `family` or the default.
+        search: if f.family { ViaSearch::Family } else { ViaSearch::WithinLimits },
         cost: if f.cost == "path" { CostKind::Path } else { CostKind::Paper },
         ..Default::default()
     };

@@ -112,14 +112,13 @@ pub fn query(
         .collect();
     let (mut start_links, mut goal_links) = (0, 0);
     for (a, b, m) in made {
-        let Some(best) = m.best() else { continue };
+        let Some((order, best)) = m.best() else { continue };
         start_links += usize::from(a == n);
         goal_links += usize::from(b == n + 1);
         let from = if a == n { *start } else { poses[a] };
         let to = if b == n + 1 { *goal } else { poses[b] };
-        let via = best.via.expect("valid candidates have a via pose").pose;
         graph.add_edge(NodeIndex::new(a), NodeIndex::new(b), legs.len());
-        legs.push(RouteLeg { from, order: best.order, via, to, cost: best.cost.unwrap_or(f64::INFINITY) });
+        legs.push(RouteLeg { from, order, via: best.via.pose, to, cost: best.cost });
     }
     let goal_ix = NodeIndex::new(n + 1);
     let found = petgraph::algo::astar(

@@ -7,6 +7,7 @@
 
 use nalgebra::{Matrix6, Rotation3, Vector3, Vector6};
 use rbrps::kinematics::{LockedPair, Pose};
+use rbrps::maneuver::{Candidate, Configuration};
 use rbrps::model::RobotModel;
 
 pub struct Limits<'a>(pub &'a RobotModel);
@@ -123,6 +124,19 @@ impl Limits<'_> {
         to: &[f64; 4],
         steps: usize,
     ) -> Pose {
+        self.drive_visiting(start, pair, from, to, steps, |_| {})
+    }
+
+    /// [`Limits::drive`], calling `visit` on every pose of the motion (the start included).
+    pub fn drive_visiting(
+        &self,
+        start: &Pose,
+        pair: LockedPair,
+        from: &[f64; 4],
+        to: &[f64; 4],
+        steps: usize,
+        mut visit: impl FnMut(&Pose),
+    ) -> Pose {
         let m = self.0;
         let legs_phi = |p: &Pose| {
             let t = tips(m, p);
@@ -134,6 +148,7 @@ impl Limits<'_> {
         let phi = legs_phi(start);
         let mut p = *start;
         self.check(&p, pair, phi);
+        visit(&p);
         for s in 1..=steps {
             let f = s as f64 / steps as f64;
             let l: [f64; 4] = std::array::from_fn(|k| from[k] + f * (to[k] - from[k]));
@@ -141,7 +156,19 @@ impl Limits<'_> {
             assert!(next.distance(&p, 0.1) < 0.01, "a jump of {} in one replay step", next.distance(&p, 0.1));
             p = next;
             self.check(&p, pair, phi);
+            visit(&p);
         }
         p
     }
+}
+
+/// Replays a valid candidate maneuver: both motions, 300 steps each, end where they should (the via pose,
+/// then the goal) with every step within the limits of `m`.
+pub fn candidate(m: &RobotModel, c: &Candidate, start: &Configuration, goal: &Configuration) {
+    let lim = Limits(m);
+    let via = c.valid().expect("a valid candidate").via;
+    let at_via = lim.drive(&start.pose, c.order.first, &start.lengths, &via.lengths, 300);
+    assert!(at_via.distance(&via.pose, 0.1) < 1e-7, "{}: replay reaches the via pose", c.order);
+    let at_goal = lim.drive(&at_via, c.order.second, &via.lengths, &goal.lengths, 300);
+    assert!(at_goal.distance(&goal.pose, 0.1) < 1e-7, "{}: replay reaches the goal", c.order);
 }

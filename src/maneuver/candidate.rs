@@ -1,0 +1,116 @@
+//! One candidate maneuver (an order of Algorithm 1) and what came of it: valid with its via pose, cost and
+//! margin, or failed with its status — and which part of the via family was searched to decide.
+
+use super::{Order, Status};
+use crate::kinematics::{Pose, inverse_position};
+use crate::model::RobotModel;
+
+/// A configuration of SPEC §1: a pose with its lengths and phi.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Configuration {
+    pub pose: Pose,
+    pub lengths: [f64; 4],
+    pub phi: [f64; 4],
+}
+
+impl Configuration {
+    pub fn at(model: &RobotModel, pose: &Pose) -> Self {
+        let ik = inverse_position(model, pose);
+        Self { pose: *pose, lengths: ik.lengths(), phi: ik.phi() }
+    }
+}
+
+/// A valid maneuver: both motions through `via` pass ValidPath.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Valid {
+    pub via: Configuration,
+    /// The price ([`super::CostKind`]); finite.
+    pub cost: f64,
+    /// Smallest margin (inverse condition number of the line matrix) along both motions.
+    pub min_margin: f64,
+    /// Tracking steps of both motions.
+    pub steps: usize,
+}
+
+/// What a candidate came to.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Outcome {
+    Valid(Valid),
+    /// Rejected with `status` (never [`Status::Valid`]). `via` is the via pose whose path failed first, or,
+    /// when no searched via pose was within the limits, the first one found; `None` when none was found.
+    Failed {
+        status: Status,
+        via: Option<Configuration>,
+    },
+}
+
+/// How the heights (z) of the via poses were searched.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Heights {
+    /// Only the height the solver ended at (the start's: the via equations do not move z).
+    Solver,
+    /// These offsets from each solution's height.
+    Offsets(&'static [f64]),
+    /// Every height: the heights within stroke, theta and cone are exact intervals at each family point.
+    All,
+}
+
+/// Which part of the via family a candidate searched (the JSON's `search`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Searched {
+    /// Seeds of the via-pose solver (1: the start alone; the robust solver adds six tilted ones on failure).
+    pub seeds: usize,
+    /// Points of the family examined (a point: a via pose up to its height).
+    pub points: usize,
+    pub heights: Heights,
+    /// Largest arc length followed along the family's curve from the first via pose or its mirror (scaled
+    /// metres: rotations count times the platform radius); 0 when the curve was not followed.
+    pub arc: f64,
+    /// Whether the mirrored branch (tilted the other way) was searched too.
+    pub mirror: bool,
+    /// Points found within every limit at the via pose (at some height).
+    pub within_limits: usize,
+    /// Paths checked (ValidPath runs).
+    pub paths: usize,
+}
+
+impl Searched {
+    /// What the first via pose alone searches.
+    pub fn first(seeds: usize, found: bool) -> Self {
+        let points = usize::from(found);
+        Self { seeds, points, heights: Heights::Solver, arc: 0.0, mirror: false, within_limits: 0, paths: 0 }
+    }
+}
+
+/// One candidate maneuver.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Candidate {
+    pub order: Order,
+    pub outcome: Outcome,
+    pub search: Searched,
+}
+
+impl Candidate {
+    pub fn status(&self) -> Status {
+        match self.outcome {
+            Outcome::Valid(_) => Status::Valid,
+            Outcome::Failed { status, .. } => status,
+        }
+    }
+
+    /// The maneuver, when valid.
+    pub fn valid(&self) -> Option<&Valid> {
+        match &self.outcome {
+            Outcome::Valid(v) => Some(v),
+            Outcome::Failed { .. } => None,
+        }
+    }
+
+    /// The via pose: the valid one, or the one the failure refers to.
+    pub fn via(&self) -> Option<&Configuration> {
+        match &self.outcome {
+            Outcome::Valid(v) => Some(&v.via),
+            Outcome::Failed { via, .. } => via.as_ref(),
+        }
+    }
+}
