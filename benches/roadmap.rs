@@ -61,6 +61,23 @@ fn solvers(model: &RobotModel, paper: &BuildOptions) {
             s.discarded_other,
         );
     }
+    // Short connections: the k = 10 roadmap of 1,000 samples with the default and the search of before.
+    for (name, search) in
+        [("default", ViaSearch::WithinLimits), ("first via pose only (before)", ViaSearch::Local)]
+    {
+        let maneuver = ManeuverOptions { search, ..paper.maneuver };
+        let opts = BuildOptions { samples: 1000, neighbours: Neighbours::Nearest(10), maneuver, ..*paper };
+        let cpu = cpu_seconds();
+        let (r, wall) = timed(model, &opts);
+        let cpu = cpu_seconds() - cpu;
+        let s = r.stats;
+        println!(
+            "k=10, 1000 samples, {name}: {wall:.2} s ({cpu:.2} CPU s); {} of {} direct, {} edges",
+            s.possible_direct_connections - s.failed_direct_connections,
+            s.possible_direct_connections,
+            r.edges.len()
+        );
+    }
 }
 
 fn main() {

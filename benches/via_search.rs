@@ -11,6 +11,14 @@ use rbrps::model::RobotModel;
 use rbrps::roadmap::SamplingBox;
 use std::time::Instant;
 
+/// CPU seconds of this thread: the candidate rate per core even while other work shares the CPUs.
+fn thread_cpu_seconds() -> f64 {
+    let mut t = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: clock_gettime only writes the struct it is given.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
+    t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
+}
+
 fn pairs(m: &RobotModel, n: usize) -> Vec<(Configuration, Configuration)> {
     let mut rng = StdRng::seed_from_u64(14);
     let region = SamplingBox::paper(m);
@@ -39,9 +47,9 @@ fn main() {
     println!("{n} pose pairs, one thread");
     for (name, via, search) in solvers {
         let opts = ManeuverOptions { via, search, ..Default::default() };
-        let t = Instant::now();
+        let (t, cpu) = (Instant::now(), thread_cpu_seconds());
         let ms: Vec<Maneuver> = ps.iter().map(|(a, b)| best_via_pose(&model, a, b, &opts)).collect();
-        let wall = t.elapsed().as_secs_f64();
+        let (wall, cpu) = (t.elapsed().as_secs_f64(), thread_cpu_seconds() - cpu);
         let valid_pairs = ms.iter().filter(|m| m.best.is_some()).count();
         let valid_orders: usize =
             ms.iter().map(|m| m.candidates.iter().filter(|c| c.status() == Status::Valid).count()).sum();
@@ -55,11 +63,12 @@ fn main() {
             .fold((0, 0), |(a, b), c| (a + c.search.points, b + c.search.paths));
         let candidates = 6 * n;
         println!(
-            "{name:<30} valid pairs {valid_pairs:>4}/{n} ({:.1}%), valid orders {valid_orders:>5}; {:.2} s, \
-             {:.0} candidates/s/core; {:.2} family points and {:.2} paths per candidate; {}",
+            "{name:<30} valid pairs {valid_pairs:>4}/{n} ({:.1}%), valid orders {valid_orders:>5}; {wall:.2} s \
+             ({cpu:.2} CPU s): {:.0} candidates per wall s, {:.0} per CPU s; {:.2} family points and {:.2} \
+             paths per candidate; {}",
             100.0 * valid_pairs as f64 / n as f64,
-            wall,
             candidates as f64 / wall,
+            candidates as f64 / cpu,
             points as f64 / candidates as f64,
             paths as f64 / candidates as f64,
             counts.join(", ")

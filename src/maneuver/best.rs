@@ -1,11 +1,13 @@
 //! BestViaPose (Algorithm 1): the six orders, each with its status; the valid one with the lowest cost wins.
+//! Which via pose an order gets is [`ViaSearch`]'s choice: the nearest within the limits (default, module
+//! `search`), the solver's first one alone, or the family search for the largest path margin.
 
 use super::candidate::{Candidate, Configuration, Heights, Outcome, Searched, Valid};
 use super::path::{Drive, Motion, PathOptions, drive};
 use super::search::within_limits;
-use super::via::{ViaMethod, ViaTarget, via_family, via_pose_newton, via_pose_robust};
+use super::via::{SEEDS, ViaMethod, ViaTarget, via_family, via_pose_newton, via_pose_robust};
 use super::{Order, Status};
-use crate::kinematics::{LockedPair, Pose, singularity};
+use crate::kinematics::{LockedPair, Pose, inverse_position, singularity};
 use crate::model::RobotModel;
 
 /// How a maneuver is priced.
@@ -85,30 +87,59 @@ pub fn candidate(
     opts: &ManeuverOptions,
 ) -> Candidate {
     let target = ViaTarget::new(&order, &start.phi, &goal.phi);
+    let p = Problem { model, order, start, goal, target, opts };
     let (outcome, search) = match (opts.search, opts.via) {
-        (ViaSearch::Family, _) => family(model, order, start, goal, &target, opts),
-        (ViaSearch::WithinLimits, ViaMethod::Robust) => {
-            within_limits(model, order, start, goal, &target, opts)
-        }
-        (ViaSearch::Local, _) | (ViaSearch::WithinLimits, ViaMethod::Paper) => {
-            let (via, seeds) = match opts.via {
-                ViaMethod::Paper => (via_pose_newton(model, &start.pose, &target), 1),
-                ViaMethod::Robust => via_pose_robust(model, &start.pose, &target),
-            };
-            let mut search = Searched::first(seeds, via.is_some());
-            let outcome = match via {
-                None => Outcome::Failed { status: Status::NoConvergence, via: None },
-                Some(via) => {
-                    search.paths = 1;
-                    let via = Configuration::at(model, &via);
-                    evaluate_via(model, order, start, goal, &via, opts)
-                        .map_or_else(|status| Outcome::Failed { status, via: Some(via) }, Outcome::Valid)
-                }
-            };
-            (outcome, search)
-        }
+        (ViaSearch::Family, _) => family(&p),
+        (ViaSearch::WithinLimits, ViaMethod::Robust) => within_limits(&p),
+        (ViaSearch::Local, _) | (ViaSearch::WithinLimits, ViaMethod::Paper) => first_only(&p),
     };
     Candidate { order, outcome, search }
+}
+
+/// One order's via-pose problem: what every search needs.
+pub(super) struct Problem<'a> {
+    pub model: &'a RobotModel,
+    pub order: Order,
+    pub start: &'a Configuration,
+    pub goal: &'a Configuration,
+    pub target: ViaTarget,
+    pub opts: &'a ManeuverOptions,
+}
+
+impl Problem<'_> {
+    /// ValidPath and Cost through `via`.
+    pub fn evaluate(&self, via: &Configuration) -> Result<Valid, Status> {
+        let (model, order) = (self.model, self.order);
+        let (m1, m2) = valid_path(model, order, self.start, via, self.goal, &self.opts.path)?;
+        let min_margin = m1.min_margin.min(m2.min_margin);
+        let price = cost(model, order, &via.pose, min_margin, self.opts.cost);
+        if !price.is_finite() {
+            return Err(Status::Singular);
+        }
+        Ok(Valid { via: *via, cost: price, min_margin, steps: m1.steps + m2.steps })
+    }
+
+    /// [`Self::evaluate`] as an outcome.
+    fn outcome(&self, via: &Configuration) -> Outcome {
+        self.evaluate(via).map_or_else(|status| Outcome::Failed { status, via: Some(*via) }, Outcome::Valid)
+    }
+}
+
+/// The solver's first via pose alone (the paper's Candidate, or its robust version).
+fn first_only(p: &Problem) -> (Outcome, Searched) {
+    let (via, seeds) = match p.opts.via {
+        ViaMethod::Paper => (via_pose_newton(p.model, &p.start.pose, &p.target), 1),
+        ViaMethod::Robust => via_pose_robust(p.model, &p.start.pose, &p.target),
+    };
+    let mut search = Searched::first(seeds, via.is_some());
+    let outcome = match via {
+        None => Outcome::Failed { status: Status::NoConvergence, via: None },
+        Some(via) => {
+            search.paths = 1;
+            p.outcome(&Configuration::at(p.model, &via))
+        }
+    };
+    (outcome, search)
 }
 
 /// Heights tried around each solution by the family search (metres).
@@ -116,34 +147,27 @@ const FAMILY_HEIGHTS: [f64; 5] = [0.0, -0.01, 0.01, -0.02, 0.02];
 
 /// The family search: every distinct solution of the robust seeds at five heights; the valid one with the
 /// largest path margin.
-fn family(
-    model: &RobotModel,
-    order: Order,
-    start: &Configuration,
-    goal: &Configuration,
-    target: &ViaTarget,
-    opts: &ManeuverOptions,
-) -> (Outcome, Searched) {
-    let solutions = via_family(model, &start.pose, target);
-    let mut search = Searched { heights: Heights::Offsets(&FAMILY_HEIGHTS), ..Searched::first(7, false) };
+fn family(p: &Problem) -> (Outcome, Searched) {
+    let solutions = via_family(p.model, &p.start.pose, &p.target);
+    let mut search = Searched { heights: Heights::Offsets(&FAMILY_HEIGHTS), ..Searched::first(SEEDS, false) };
     let mut best: Option<Valid> = None;
     let mut first_failure: Option<Outcome> = None;
     for via in solutions {
         for dz in FAMILY_HEIGHTS {
-            let mut p = via;
-            p.translation.z += dz;
-            let c = Configuration::at(model, &p);
+            let mut pose = via;
+            pose.translation.z += dz;
+            let c = Configuration::at(p.model, &pose);
             search.points += 1;
             search.paths += 1;
-            match evaluate_via(model, order, start, goal, &c, opts) {
-                Ok(v) => {
-                    search.within_limits += 1;
+            search.within_limits += usize::from(inverse_position(p.model, &pose).within_limits());
+            match p.outcome(&c) {
+                Outcome::Valid(v) => {
                     if best.is_none_or(|b| v.min_margin > b.min_margin) {
                         best = Some(v);
                     }
                 }
-                Err(status) => {
-                    first_failure.get_or_insert(Outcome::Failed { status, via: Some(c) });
+                failed => {
+                    first_failure.get_or_insert(failed);
                 }
             }
         }
@@ -153,24 +177,6 @@ fn family(
         .or(first_failure)
         .unwrap_or(Outcome::Failed { status: Status::NoConvergence, via: None });
     (outcome, search)
-}
-
-/// ValidPath and Cost for a given via pose.
-pub(super) fn evaluate_via(
-    model: &RobotModel,
-    order: Order,
-    start: &Configuration,
-    goal: &Configuration,
-    via: &Configuration,
-    opts: &ManeuverOptions,
-) -> Result<Valid, Status> {
-    let (m1, m2) = valid_path(model, order, start, via, goal, &opts.path)?;
-    let min_margin = m1.min_margin.min(m2.min_margin);
-    let price = cost(model, order, &via.pose, min_margin, opts.cost);
-    if !price.is_finite() {
-        return Err(Status::Singular);
-    }
-    Ok(Valid { via: *via, cost: price, min_margin, steps: m1.steps + m2.steps })
 }
 
 /// The two motions of a maneuver through `via`.

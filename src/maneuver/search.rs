@@ -11,12 +11,12 @@
 //! few such points (spaced apart) are tried before the candidate is declared failed; its status is then the
 //! first path's failure, or `joint_limits` (`collision`) when no searched point was within the limits.
 
-use super::best::{ManeuverOptions, evaluate_via};
+use super::Status;
+use super::best::Problem;
 use super::candidate::{Configuration, Heights, Outcome, Searched};
 use super::curve::{Ray, Stepping, mirror};
 use super::heights::feasible_heights;
 use super::via::{ViaTarget, via_pose_robust};
-use super::{Order, Status};
 use crate::kinematics::{Pose, Violation, first_violation, leg_states};
 use crate::model::RobotModel;
 
@@ -87,11 +87,8 @@ impl Worse {
 
 /// The search's running state.
 struct State<'a> {
+    p: &'a Problem<'a>,
     model: &'a RobotModel,
-    order: Order,
-    start: &'a Configuration,
-    goal: &'a Configuration,
-    opts: &'a ManeuverOptions,
     budget: Budget,
     search: Searched,
     checked: [Option<Pose>; 8],
@@ -112,7 +109,7 @@ impl State<'_> {
         let c = Configuration::at(self.model, via);
         self.checked[self.search.paths] = Some(*via);
         self.search.paths += 1;
-        match evaluate_via(self.model, self.order, self.start, self.goal, &c, self.opts) {
+        match self.p.evaluate(&c) {
             Ok(v) => Some(Outcome::Valid(v)),
             Err(status) => {
                 self.failure.get_or_insert(Outcome::Failed { status, via: Some(c) });
@@ -133,7 +130,7 @@ impl State<'_> {
         if ran < paths && !self.done() {
             let set = feasible_heights(self.model, point);
             self.gap = set.gap;
-            let z0 = self.start.pose.translation.z;
+            let z0 = self.p.start.pose.translation.z;
             let nearest = set.within.nearest(z0, self.budget.height_margin);
             for (z, _) in [nearest, set.within.widest()].into_iter().flatten() {
                 if ran == paths || self.done() {
@@ -174,28 +171,18 @@ impl State<'_> {
 }
 
 /// The default via-pose search of one order (module doc).
-pub fn within_limits(
-    model: &RobotModel,
-    order: Order,
-    start: &Configuration,
-    goal: &Configuration,
-    target: &ViaTarget,
-    opts: &ManeuverOptions,
-) -> (Outcome, Searched) {
-    let budget = &Budget::default();
-    let (first, seeds) = via_pose_robust(model, &start.pose, target);
+pub fn within_limits(p: &Problem) -> (Outcome, Searched) {
+    let (model, target) = (p.model, &p.target);
+    let (first, seeds) = via_pose_robust(model, &p.start.pose, target);
     let mut search = Searched::first(seeds, false);
     let Some(first) = first else {
         return (Outcome::Failed { status: Status::NoConvergence, via: None }, search);
     };
     search.heights = Heights::All;
     let mut s = State {
+        p,
         model,
-        order,
-        start,
-        goal,
-        opts,
-        budget: *budget,
+        budget: Budget::default(),
         search,
         checked: [None; 8],
         failure: None,

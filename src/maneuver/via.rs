@@ -15,6 +15,10 @@
 //!   first-order handle on the tilt that a level start lacks, so it can follow the quadratic dependence.
 //!   Among the converged via poses the one closest to the start wins (the paper's local via pose).
 //!   [`via_family`] returns every distinct one, for the family search of [`super::best`].
+//!
+//! These find one point of the family, blind to the joint limits; `super::search` moves from it to via poses
+//! within them (the default), following the curve of `super::curve` at the exact heights of
+//! `super::heights`.
 
 use crate::kinematics::{Pose, wrap_angle};
 use crate::model::{LEGS, RobotModel};
@@ -178,6 +182,8 @@ pub fn via_pose_lm(model: &RobotModel, seed: &Pose, target: &ViaTarget) -> Optio
 /// Tilts (radians) of the extra seeds: a ring around the start orientation.
 const SEED_TILT: f64 = 0.12;
 const SEED_DIRECTIONS: usize = 6;
+/// Seeds of the robust solver: the start and the tilted ones.
+pub(super) const SEEDS: usize = 1 + SEED_DIRECTIONS;
 
 fn tilted_seeds(start: &Pose) -> impl Iterator<Item = Pose> + '_ {
     (0..SEED_DIRECTIONS).map(move |m| {
@@ -211,7 +217,7 @@ pub fn via_pose_robust(model: &RobotModel, start: &Pose, target: &ViaTarget) -> 
     let best = tilted_seeds(start)
         .filter_map(|s| via_pose_lm(model, &s, target))
         .min_by(|a, b| a.distance(start, length).total_cmp(&b.distance(start, length)));
-    (best, 1 + SEED_DIRECTIONS)
+    (best, SEEDS)
 }
 
 /// The via pose by `method`: for `Robust`, the start seed first, then the closest of the tilted seeds'.
