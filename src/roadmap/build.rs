@@ -69,7 +69,7 @@ fn count(stats: &mut Stats, m: &Maneuver) {
     stats.evaluated_connections += 1;
     stats.maneuvers_evaluated += m.candidates.len();
     for c in &m.candidates {
-        match c.status {
+        match c.status() {
             Status::Valid => continue,
             Status::JointLimits => stats.discarded_joint_limits += 1,
             Status::NoConvergence => stats.discarded_no_convergence += 1,

@@ -9,7 +9,7 @@ use super::search::{Graph, Path, shortest, widest};
 use super::simplify::{SimplifyOptions, SimplifyReport, simplify};
 use super::{Roadmap, nearest, tree_of};
 use crate::kinematics::{Pose, inverse_position};
-use crate::maneuver::{Candidate, Configuration, ManeuverOptions, Order, Status, best_via_pose, paper_cost};
+use crate::maneuver::{Candidate, Configuration, ManeuverOptions, Order, best_via_pose, paper_cost};
 use crate::model::RobotModel;
 use rayon::prelude::*;
 
@@ -68,18 +68,16 @@ impl RouteLeg {
         to: &Configuration,
         c: &Candidate,
     ) -> Option<Self> {
-        if c.status != Status::Valid {
-            return None;
-        }
-        let via = c.via?;
+        let valid = c.valid()?;
+        let via = valid.via;
         Some(Self {
             from: from.pose,
             order: c.order,
             via: via.pose,
             to: to.pose,
-            cost: c.cost?,
+            cost: valid.cost,
             paper_cost: paper_cost(model, c.order, &via.pose).min(UNDEFINED_COST),
-            margin: c.min_margin?,
+            margin: valid.min_margin,
             drive_time: model.drive_duration(&from.lengths, &via.lengths)
                 + model.drive_duration(&via.lengths, &to.lengths),
         })
