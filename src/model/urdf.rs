@@ -255,6 +255,8 @@ fn sorted(a: f64, b: f64) -> [f64; 2] {
     [a.min(b), a.max(b)]
 }
 
+/// One leg, joint by joint: the brake joint gives `A_i` and phi, the swing joint theta, the actuator the
+/// stroke and speed, the fixed anchor joint `b_i`, the links' collision cylinders the leg's radius.
 fn leg_from_urdf(
     robot: &Robot,
     base: &str,
@@ -266,8 +268,50 @@ fn leg_from_urdf(
     let slide = find_joint(robot, &ext.slide, &format!("the actuator of {}", ext.name))?;
     find_link(robot, &ext.tip, &format!("the spherical-joint centre of {}", ext.name))?;
     find_link(robot, &ext.anchor, &format!("the platform anchor of {}", ext.name))?;
+    let l = lock_joint(lock, base)?;
+    let w = swing_joint(swing, lock)?;
+    let a = slide_joint(slide, swing, &ext.tip)?;
+    let chain = [lock.child.link.as_str(), swing.child.link.as_str(), ext.tip.as_str()];
+    Ok(Leg {
+        name: ext.name.clone(),
+        base_anchor: l.centre,
+        platform_anchor: platform_anchor(robot, platform, ext)?,
+        lock_axis: Vector3::z(),
+        stroke: a.stroke,
+        phi_range: l.phi.range,
+        theta_range: w.range,
+        sphere_cone: ext.sphere_cone,
+        radius: leg_radius(robot, &chain, &ext.name)?,
+        speed: a.speed,
+        joints: LegJoints {
+            lock: lock.name.clone(),
+            swing: swing.name.clone(),
+            slide: slide.name.clone(),
+            tip_link: ext.tip.clone(),
+            anchor_link: ext.anchor.clone(),
+            phi_offset: l.phi.offset,
+            phi_sign: l.phi.sign,
+            theta_offset: w.offset,
+            theta_sign: w.sign,
+            length_offset: a.offset,
+        },
+    })
+}
 
-    // legN_lock: the brake joint, about the base normal through A_i; phi = yaw + s·q.
+/// A revolute joint's map to an absolute angle: `angle = offset + sign · q`, and the angle's range.
+struct AngleMap {
+    offset: f64,
+    sign: f64,
+    range: [f64; 2],
+}
+
+/// `legN_lock`: the brake joint, about the base normal through `A_i`; phi = yaw + s·q.
+struct LockJoint {
+    centre: Vector3<f64>,
+    phi: AngleMap,
+}
+
+fn lock_joint(lock: &Joint, base: &str) -> Result<LockJoint, ModelErrorKind> {
     expect_type(lock, JointType::Revolute)?;
     if lock.parent.link != base {
         return Err(ModelErrorKind::Convention {
@@ -275,46 +319,50 @@ fn leg_from_urdf(
             problem: format!("its parent is '{}', expected the base link '{base}'", lock.parent.link),
         });
     }
-    let (a_xyz, a_rpy) = origin(lock)?;
-    must_be_zero(lock, &a_rpy[..2], "origin roll and pitch must be 0: the lock axis is the base normal")?;
-    let phi_sign = axis_along(
+    let (xyz, rpy) = origin(lock)?;
+    must_be_zero(lock, &rpy[..2], "origin roll and pitch must be 0: the lock axis is the base normal")?;
+    let sign = axis_along(
         lock,
         Vector3::z(),
         "is not the base normal (0 0 ±1): rbrps supports lock axes along the base normal only",
     )?;
     let [lo, hi] = limits(lock)?;
-    let phi_offset = a_rpy[2];
-    let phi_range = sorted(phi_offset + phi_sign * lo, phi_offset + phi_sign * hi);
+    let offset = rpy[2];
+    let phi = AngleMap { offset, sign, range: sorted(offset + sign * lo, offset + sign * hi) };
+    Ok(LockJoint { centre: Vector3::from(xyz), phi })
+}
 
-    // legN_swing: same centre (a universal joint), axis u = e × z = −y of the yoke; theta = −(p + s·q).
+/// `legN_swing`: the same centre (a universal joint), axis u = e × z = −y of the yoke; theta = −(p + s·q).
+fn swing_joint(swing: &Joint, lock: &Joint) -> Result<AngleMap, ModelErrorKind> {
     expect_type(swing, JointType::Revolute)?;
     expect_parent_child(swing, &lock.child.link, &swing.child.link)?;
-    let (s_xyz, s_rpy) = origin(swing)?;
+    let (xyz, rpy) = origin(swing)?;
     must_be_zero(
         swing,
-        &s_xyz,
+        &xyz,
         "origin xyz must be 0 0 0: the swing axis passes through the lock joint's centre",
     )?;
-    must_be_zero(
-        swing,
-        &[s_rpy[0], s_rpy[2]],
-        "origin roll and yaw must be 0 (only a pitch offset is allowed)",
-    )?;
+    must_be_zero(swing, &[rpy[0], rpy[2]], "origin roll and yaw must be 0 (only a pitch offset is allowed)")?;
     let s = axis_along(swing, Vector3::y(), "must be 0 ±1 0: perpendicular to the leg plane")?;
     let [lo, hi] = limits(swing)?;
-    let (theta_offset, theta_sign) = (-s_rpy[1], -s);
-    let theta_range = sorted(theta_offset + theta_sign * lo, theta_offset + theta_sign * hi);
+    let (offset, sign) = (-rpy[1], -s);
+    Ok(AngleMap { offset, sign, range: sorted(offset + sign * lo, offset + sign * hi) })
+}
 
-    // legN_slide: the actuator along the leg; d = offset + q.
+/// `legN_slide`: the actuator along the leg; d = offset + q.
+struct Actuator {
+    offset: f64,
+    stroke: [f64; 2],
+    /// m/s, from `<limit velocity>`.
+    speed: f64,
+}
+
+fn slide_joint(slide: &Joint, swing: &Joint, tip: &str) -> Result<Actuator, ModelErrorKind> {
     expect_type(slide, JointType::Prismatic)?;
-    expect_parent_child(slide, &swing.child.link, &ext.tip)?;
-    let (d_xyz, d_rpy) = origin(slide)?;
-    must_be_zero(
-        slide,
-        &[d_xyz[1], d_xyz[2]],
-        "origin y and z must be 0: the actuator lies on the leg axis",
-    )?;
-    must_be_zero(slide, &d_rpy, "origin rpy must be 0 0 0")?;
+    expect_parent_child(slide, &swing.child.link, tip)?;
+    let (xyz, rpy) = origin(slide)?;
+    must_be_zero(slide, &[xyz[1], xyz[2]], "origin y and z must be 0: the actuator lies on the leg axis")?;
+    must_be_zero(slide, &rpy, "origin rpy must be 0 0 0")?;
     if axis_along(slide, Vector3::x(), "must be 1 0 0: along the leg")? < 0.0 {
         return Err(ModelErrorKind::BadAxis {
             joint: slide.name.clone(),
@@ -325,7 +373,7 @@ fn leg_from_urdf(
         });
     }
     let [lo, hi] = limits(slide)?;
-    let stroke = [d_xyz[0] + lo, d_xyz[0] + hi];
+    let stroke = [xyz[0] + lo, xyz[0] + hi];
     if stroke[0] <= 0.0 {
         return Err(ModelErrorKind::Convention {
             joint: slide.name.clone(),
@@ -339,20 +387,29 @@ fn leg_from_urdf(
             problem: format!("<limit velocity> (the actuator speed, m/s) must be positive, got {speed}"),
         });
     }
+    Ok(Actuator { offset: xyz[0], stroke, speed })
+}
 
-    // platform_anchorN: the spherical-joint centre in the platform frame.
-    let anchor_joint = robot.joints.iter().find(|j| j.child.link == ext.anchor).ok_or_else(|| {
+/// `platform_anchorN`: the spherical-joint centre `b_i` in the platform frame, from its fixed joint.
+fn platform_anchor(
+    robot: &Robot,
+    platform: &str,
+    ext: &LegExtension,
+) -> Result<Vector3<f64>, ModelErrorKind> {
+    let joint = robot.joints.iter().find(|j| j.child.link == ext.anchor).ok_or_else(|| {
         ModelErrorKind::MissingJoint {
             joint: format!("(parent of '{}')", ext.anchor),
             needed_for: format!("placing the platform anchor of {} on the platform", ext.name),
         }
     })?;
-    expect_parent_child(anchor_joint, platform, &ext.anchor)?;
-    expect_type(anchor_joint, JointType::Fixed)?;
-    let (b_xyz, _) = origin(anchor_joint)?;
+    expect_parent_child(joint, platform, &ext.anchor)?;
+    expect_type(joint, JointType::Fixed)?;
+    Ok(Vector3::from(origin(joint)?.0))
+}
 
-    let chain = [lock.child.link.as_str(), swing.child.link.as_str(), ext.tip.as_str()];
-    let radius = chain
+/// The leg's collision radius: the largest cylinder or capsule on the links of its chain.
+fn leg_radius(robot: &Robot, chain: &[&str], leg: &str) -> Result<f64, ModelErrorKind> {
+    chain
         .iter()
         .filter_map(|l| robot.links.iter().find(|k| k.name == *l))
         .flat_map(|l| l.collision.iter())
@@ -363,36 +420,11 @@ fn leg_from_urdf(
         .fold(None, |m: Option<f64>, r| Some(m.map_or(r, |m| m.max(r))))
         .filter(|r| r.is_finite() && *r > 0.0)
         .ok_or_else(|| ModelErrorKind::Leg {
-            leg: ext.name.clone(),
+            leg: leg.to_string(),
             problem: "no <collision> cylinder with a positive radius on its links: the leg collision radius \
                       comes from it"
                 .into(),
-        })?;
-
-    Ok(Leg {
-        name: ext.name.clone(),
-        base_anchor: Vector3::from(a_xyz),
-        platform_anchor: Vector3::from(b_xyz),
-        lock_axis: Vector3::z(),
-        stroke,
-        phi_range,
-        theta_range,
-        sphere_cone: ext.sphere_cone,
-        radius,
-        speed,
-        joints: LegJoints {
-            lock: lock.name.clone(),
-            swing: swing.name.clone(),
-            slide: slide.name.clone(),
-            tip_link: ext.tip.clone(),
-            anchor_link: ext.anchor.clone(),
-            phi_offset,
-            phi_sign,
-            theta_offset,
-            theta_sign,
-            length_offset: d_xyz[0],
-        },
-    })
+        })
 }
 
 /// The radius of the first cylinder on a link (its disc), if any.
