@@ -151,6 +151,19 @@ impl InversePosition {
 }
 
 /// Inverse position analysis with every violation listed.
+///
+/// ```
+/// use rbrps::kinematics::{Pose, inverse_position};
+/// use rbrps::model::RobotModel;
+/// let model = RobotModel::builtin();
+/// let ik = inverse_position(&model, &Pose::from_array([0.01, 0.0, 0.30, 0.0, 0.02, 0.0]));
+/// assert!(ik.violations.is_empty());
+/// let [lo, hi] = model.legs[0].stroke;
+/// assert!(ik.lengths().iter().all(|d| (lo..=hi).contains(d)));
+/// // Far above the workspace: out of stroke, and said so.
+/// let far = inverse_position(&model, &Pose::from_array([0.0, 0.0, 0.45, 0.0, 0.0, 0.0]));
+/// assert!(!far.violations.is_empty());
+/// ```
 pub fn inverse_position(model: &RobotModel, pose: &Pose) -> InversePosition {
     let legs = leg_states(model, pose);
     let mut violations = Vec::new();

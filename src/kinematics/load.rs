@@ -9,6 +9,18 @@ use crate::model::{BUILTIN_URDF, BUILTIN_URDF_NAME, ModelError, ModelErrorKind, 
 
 impl RobotModel {
     /// The default robot, `urdf/4rbrps.urdf` as embedded in the binary.
+    ///
+    /// ```
+    /// use rbrps::model::RobotModel;
+    /// let model = RobotModel::builtin();
+    /// assert_eq!(model.legs.len(), 4);
+    /// // Home: the platform 0.30 m above the base, every leg at mid-stroke.
+    /// assert!((model.home.translation.z - 0.30).abs() < 1e-12);
+    /// // A URDF of your own: the same checks, one-line errors that name the file.
+    /// let broken = rbrps::model::BUILTIN_URDF.replace("<rbrps", "<not-rbrps");
+    /// let e = RobotModel::from_urdf_str(&broken, "my.urdf").unwrap_err();
+    /// assert!(e.to_string().starts_with("my.urdf"));
+    /// ```
     pub fn builtin() -> Self {
         Self::from_urdf_str(BUILTIN_URDF, BUILTIN_URDF_NAME)
             .expect("the built-in URDF is checked by the test suite")

@@ -62,6 +62,19 @@ impl Maneuver {
 }
 
 /// Evaluates the six orders from `start` to `goal` and picks the best (Algorithm 1).
+///
+/// ```
+/// use rbrps::kinematics::Pose;
+/// use rbrps::maneuver::{Configuration, ManeuverOptions, best_via_pose};
+/// use rbrps::model::RobotModel;
+/// let model = RobotModel::builtin();
+/// let start = Configuration::at(&model, &model.home);
+/// let goal = Configuration::at(&model, &Pose::from_array([0.03, 0.025, 0.302, -0.02, 0.03, 0.04]));
+/// let m = best_via_pose(&model, &start, &goal, &ManeuverOptions::default());
+/// assert_eq!(m.candidates.len(), 6);
+/// let (order, valid) = m.best().expect("one maneuver does it");
+/// println!("lock {} first, switch at the via pose {:?}", order, valid.via.pose.to_array());
+/// ```
 pub fn best_via_pose(
     model: &RobotModel,
     start: &Configuration,

@@ -144,6 +144,17 @@ fn edges_of(
 }
 
 /// Builds the roadmap; `progress(done, total)` is called as neighbour pairs finish (from worker threads).
+///
+/// ```
+/// use rbrps::model::RobotModel;
+/// use rbrps::roadmap::{BuildOptions, build};
+/// let model = RobotModel::builtin();
+/// let opts = BuildOptions { samples: 12, ..BuildOptions::paper(&model) };
+/// let roadmap = build(&model, &opts, &|_done, _total| {}).unwrap();
+/// let s = roadmap.stats;
+/// assert_eq!(s.possible_direct_connections, 12 * 11 / 2);
+/// assert!(s.established_connections > 0 && !roadmap.edges.is_empty());
+/// ```
 pub fn build(
     model: &RobotModel,
     opts: &BuildOptions,

@@ -238,6 +238,24 @@ fn search(c: &Connected, ends: (usize, usize), opts: &QueryOptions) -> Option<(P
 }
 
 /// The best route from `start` to `goal` under `opts.objective`.
+///
+/// ```
+/// use rbrps::kinematics::Pose;
+/// use rbrps::model::RobotModel;
+/// use rbrps::plan::Plan;
+/// use rbrps::roadmap::{BuildOptions, Objective, QueryOptions, build, query};
+/// let model = RobotModel::builtin();
+/// let roadmap = build(&model, &BuildOptions { samples: 12, ..BuildOptions::paper(&model) }, &|_, _| {}).unwrap();
+/// let goal = Pose::from_array([0.03, 0.025, 0.302, -0.02, 0.03, 0.04]);
+/// let route = query(&model, &roadmap, &model.home, &goal, &QueryOptions::default()).unwrap();
+/// let t = route.tally();
+/// println!("{} maneuvers, {} switches, {:.1} s", t.maneuvers, t.pair_switches(), t.duration());
+/// // The paper's objective on the same roadmap, and the plan file of either (SPEC §4).
+/// let paper = QueryOptions { objective: Objective::Paper, ..QueryOptions::default() };
+/// let route = query(&model, &roadmap, &model.home, &goal, &paper).unwrap();
+/// let plan = Plan::from_route(&model, &model.home, &goal, &route);
+/// assert_eq!(plan.summary.unwrap().objective, "paper");
+/// ```
 pub fn query(
     model: &RobotModel,
     roadmap: &Roadmap,

@@ -64,6 +64,18 @@ pub struct AssemblyMode {
 }
 
 /// Every real assembly mode for `closure`, each once, sorted by height of the platform (highest first).
+///
+/// ```
+/// use rbrps::kinematics::{LockedPair, Pose, assembly_modes, closure_at};
+/// use rbrps::model::RobotModel;
+/// let model = RobotModel::builtin();
+/// let pose = Pose::from_array([0.01, -0.005, 0.30, 0.01, 0.0, 0.02]);
+/// // The lengths and the locked legs' phi of that pose, with legs 1 and 2 locked.
+/// let closure = closure_at(&model, &pose, LockedPair::ALL[0]);
+/// let modes = assembly_modes(&model, &closure);
+/// assert!(modes.iter().any(|m| m.pose.distance(&pose, 0.1) < 1e-9), "the pose is one of them");
+/// assert!(modes.len() <= 32);
+/// ```
 pub fn assembly_modes(model: &RobotModel, closure: &Closure) -> Vec<AssemblyMode> {
     assembly_modes_with(model, closure, DEFAULT_SAMPLES)
 }
