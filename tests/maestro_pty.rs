@@ -60,8 +60,10 @@ fn startup_sends_the_documented_sequence() {
         ]
     );
     assert_eq!(report.feedback, [None; 4]);
-    let mut expected =
-        vec![Decoded::GetErrors, Decoded::SetMultipleTargets { first_channel: 4, targets: vec![4000; 4] }];
+    // Brakes low at once; the line drained; the probe: brakes low again, Get Errors, each brake read back.
+    let brakes = Decoded::SetMultipleTargets { first_channel: 4, targets: vec![4000; 4] };
+    let mut expected = vec![brakes.clone(), brakes, Decoded::GetErrors];
+    expected.extend((4..8).map(|channel| Decoded::GetPosition { channel }));
     for channel in 0..4 {
         expected.push(Decoded::SetSpeed { channel, speed: 8 });
         expected.push(Decoded::SetAcceleration { channel, acceleration: 0 });
@@ -169,10 +171,17 @@ fn a_silent_card_is_a_timeout() {
     assert!(matches!(e, MaestroError::Timeout { received: 0, expected: 2, .. }), "{e}");
     assert!(e.to_string().contains("did not take or answer Get Errors"), "{e}");
     assert!(start.elapsed() < HANG);
-    // Start-up stops at the unanswered Get Errors: nothing is configured on a card that does not answer.
+    // Start-up stops at the unanswered probe: the brakes are locked, nothing is configured on a card that
+    // does not answer.
     let e = m.startup(&RigFile::default()).unwrap_err();
-    assert!(matches!(e, MaestroError::Timeout { .. }) && e.is_link_failure(), "{e}");
-    assert_eq!(emu.commands(), [Decoded::GetErrors, Decoded::GetErrors]);
+    assert!(
+        matches!(e, MaestroError::Timeout { received: 0, expected: 10, .. }) && e.is_link_failure(),
+        "{e}"
+    );
+    let brakes = Decoded::SetMultipleTargets { first_channel: 4, targets: vec![4000; 4] };
+    let mut expected = vec![Decoded::GetErrors, brakes.clone(), brakes, Decoded::GetErrors];
+    expected.extend((4..8).map(|channel| Decoded::GetPosition { channel }));
+    assert_eq!(emu.commands(), expected);
 }
 
 #[test]
@@ -187,8 +196,9 @@ fn a_card_that_goes_silent_mid_run_times_out() {
 #[test]
 fn a_pty_closed_mid_start_up_is_an_error_not_a_hang() {
     let emu = Emulator::start();
-    // Get Errors, the brakes, 8 speed/acceleration packets; then close on the first Get Position, unanswered.
-    emu.close_after(11);
+    // The brakes, the probe (brakes, Get Errors, 4 brake positions), 8 speed/acceleration packets; then close
+    // on the first actuator's Get Position, unanswered.
+    emu.close_after(16);
     let mut m = open(&emu);
     let start = Instant::now();
     let e = m.startup(&RigFile::default()).unwrap_err();
@@ -226,7 +236,7 @@ fn open_refuses_missing_and_busy_ports() {
 }
 
 #[test]
-fn shutdown_holds_the_actuators_and_locks_every_brake() {
+fn shutdown_locks_every_brake_and_leaves_the_actuators_their_last_targets() {
     let emu = Emulator::start();
     for c in 0..4 {
         emu.set_position(c, 6000);
@@ -236,23 +246,25 @@ fn shutdown_holds_the_actuators_and_locks_every_brake() {
     m.startup(&rig).unwrap();
     m.set_brakes(&rig, [BrakeState::Released, BrakeState::Released, BrakeState::Locked, BrakeState::Locked])
         .unwrap();
-    m.set_actuator_pulses(&rig, [q(6100), q(6200), q(6300), q(6400)]).unwrap();
+    let targets = [q(6100), q(6200), q(6300), q(6400)];
+    m.set_actuator_pulses(&rig, targets).unwrap();
     assert_eq!(m.brake_states(&rig).unwrap()[..2], [BrakeState::Released; 2]);
+    let before = emu.log().len();
     let report = m.shutdown(&rig).unwrap();
     // A round trip (Get Position of the brakes): everything before it has reached the card.
     assert_eq!(m.brake_states(&rig).unwrap(), [BrakeState::Locked; 4]);
-    assert!(report.actuators.iter().all(|a| matches!(a, ActuatorHold::Held(_))), "{report:?}");
+    assert_eq!(report.targets, targets.map(Some));
     let brakes = brake_outputs_over_time(&emu.log(), &rig.brake_channels());
     let levels: Vec<Vec<bool>> = brakes.iter().map(|s| s.high.clone()).collect();
     assert_eq!(levels, [vec![false; 4], vec![true, true, false, false], vec![false; 4]]);
-    assert!(brakes.windows(2).all(|w| w[0].at <= w[1].at));
-    // Held where the card had each ramp: the targets equal what Get Position reported.
-    let held = report.actuators.map(|a| match a {
-        ActuatorHold::Held(p) => p.quarter_micros(),
-        ActuatorHold::Off => 0,
-    });
-    assert_eq!([0, 1, 2, 3].map(|c| emu.target(c)), held);
-    assert!(held.iter().all(|&h| (6000..=6400).contains(&h)));
+    // Nothing was read to decide, nothing sent to the actuators: the card ramps on to the last targets.
+    let shutdown: Vec<Decoded> = emu.log()[before..].iter().map(|r| r.packet.decoded.clone()).collect();
+    assert_eq!(shutdown[0], Decoded::SetMultipleTargets { first_channel: 4, targets: vec![4000; 4] });
+    assert!(
+        shutdown[1..].iter().all(|d| matches!(d, Decoded::GetPosition { channel: 4..=7 })),
+        "{shutdown:?}"
+    );
+    assert_eq!([0, 1, 2, 3].map(|c| emu.target(c)), [6100, 6200, 6300, 6400]);
 }
 
 #[test]

@@ -61,11 +61,14 @@ pub mod fault {
     pub const BAD_READING: u32 = 1 << 7;
     /// The servo card reported an error (serial or protocol error: it may have sent its outputs home).
     pub const CARD_ERROR: u32 = 1 << 8;
-    /// The link to the rig is gone (port closed, card silent); the controller stops after publishing it.
+    /// The link to the rig is gone (port closed, card unplugged); the controller stops after publishing it.
     pub const RIG_LOST: u32 = 1 << 9;
+    /// The serial link answered late, short, garbled or implausibly: every brake locked, no reading trusted
+    /// until the link is back in step; Reset works once it is.
+    pub const LINK: u32 = 1 << 10;
 
     /// Every bit with its short name, for messages and logs.
-    pub const NAMED: [(u32, &str); 10] = [
+    pub const NAMED: [(u32, &str); 11] = [
         (WATCHDOG, "watchdog"),
         (RIG_READ, "rig read"),
         (RIG_APPLY, "rig apply"),
@@ -76,6 +79,7 @@ pub mod fault {
         (BAD_READING, "bad reading"),
         (CARD_ERROR, "servo card error"),
         (RIG_LOST, "rig lost"),
+        (LINK, "serial link out of step"),
     ];
 
     /// The names of the bits set in `bits`.

@@ -101,7 +101,7 @@ pub enum ExecutorError {
     NoController { rig: String, waited_ms: u64 },
     #[error("the controller stopped: no heartbeat for {silent_ms} ms (last heartbeat {heartbeat})")]
     ControllerLost { silent_ms: u64, heartbeat: u64 },
-    #[error("the controller reports FAULT (fault bits {faults:#x})")]
+    #[error("the controller reports FAULT (fault bits {faults:#x}: {})", crate::controller::fault::names(*faults).join(", "))]
     ControllerFault { faults: u32 },
     #[error("the controller refused command {sequence} (refusal code {code})")]
     Refused { sequence: u64, code: u32 },

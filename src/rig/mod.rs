@@ -26,7 +26,11 @@ pub enum RigError {
     Timeout { timeout_ms: u64 },
     #[error("the servo card reported errors: {errors}")]
     Card { errors: String },
-    /// The link to the rig is gone (port closed, card silent): the controller locks up and stops.
+    /// The link to the rig answers out of step (late, short, garbled or implausible replies): every brake
+    /// is locked and nothing it says is trusted until it is back in step; the controller stays up.
+    #[error("the link to the rig is out of step: {message}")]
+    OutOfStep { message: String },
+    /// The link to the rig is gone (port closed): the controller locks up and stops.
     #[error("lost the rig: {message}")]
     Lost { message: String },
 }
@@ -39,6 +43,7 @@ impl RigError {
             Self::Jammed { .. } => fault::JAMMED,
             Self::Device { .. } | Self::Timeout { .. } => fault::RIG_READ,
             Self::Card { .. } => fault::CARD_ERROR,
+            Self::OutOfStep { .. } => fault::LINK,
             Self::Lost { .. } => fault::RIG_LOST,
         }
     }

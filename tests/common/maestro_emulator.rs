@@ -7,14 +7,18 @@
 //! target by `speed` quarter-µs every 10 ms, as on the card; acceleration is recorded but not emulated —,
 //! answers Get Position, Get Errors and Get Moving State, and records every packet with a time stamp and the
 //! channel targets after it. A garbled packet sets the protocol-error bit and sends the channels home, as the
-//! card does. It can be told to stop answering, or to close the pty (an unplugged card).
+//! card does. It can be told to stop answering, or to close the pty (an unplugged card), and to misbehave
+//! on the line ([`LineFault`]): a hiccup (it stops reading and answering for a while, then serves the queued
+//! bytes late — a busy USB hub, a loaded host), a reply that loses a byte, a doubled reply, a Get Position
+//! answered with another channel's value, stray bytes before a reply.
 //!
-//! [`brake_outputs_over_time`] turns a recording into the brake outputs' levels over time, for tests that check
-//! the safety rules in the byte stream.
+//! [`brake_outputs_over_time`] turns a recording into the brake outputs' levels over time;
+//! `maestro_monitor` checks the safety rules on a recording.
 
-use nix::fcntl::{FcntlArg, OFlag, fcntl};
+use nix::fcntl::{FcntlArg, FdFlag, OFlag, fcntl};
 use nix::pty::openpty;
 use nix::sys::termios::{SetArg, cfmakeraw, tcgetattr, tcsetattr};
+use std::collections::VecDeque;
 use std::os::fd::OwnedFd;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -175,8 +179,28 @@ pub struct Record {
     pub applied: bool,
     /// Channels whose position had not reached the target just before the packet.
     pub ramping: Vec<u8>,
+    /// Every channel's target just before the packet.
+    pub before: [u16; CHANNELS],
+    /// Every channel's position (the pulse it sends) just before the packet.
+    pub positions: [u16; CHANNELS],
     /// Every channel's target after the packet.
     pub targets: [u16; CHANNELS],
+}
+
+/// A misbehaving line, injected with [`Emulator::inject`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum LineFault {
+    /// Stop reading and answering for this long (the ramps go on), then serve the queued bytes late.
+    Hiccup(Duration),
+    /// The next reply loses its last byte.
+    DropByte,
+    /// The next reply is sent twice.
+    Duplicate,
+    /// The next Get Position is answered with another channel's value (an actuator's neighbour's: channel
+    /// 0 with 1's, 3 with 0's; other channels with channel ^ 1's).
+    WrongChannel,
+    /// These bytes go out just before the next reply.
+    Garbage(Vec<u8>),
 }
 
 /// The emulated card.
@@ -309,6 +333,13 @@ struct Shared {
     close_after: Option<usize>,
     close_now: bool,
     device_number: u8,
+    /// Neither read nor answer before this.
+    stall_until: Option<Instant>,
+    /// Faults waiting for the next reply.
+    reply_faults: VecDeque<LineFault>,
+    /// Every fault injected, with when (emulator time).
+    injected: Vec<(Duration, LineFault)>,
+    started: Instant,
 }
 
 /// A running emulator. Dropping it stops the thread and closes the pty.
@@ -337,6 +368,11 @@ impl Emulator {
         make_raw(&pty.slave);
         make_raw(&pty.master);
         fcntl(&pty.master, FcntlArg::F_SETFL(OFlag::O_NONBLOCK)).expect("non-blocking master");
+        // Not inherited by the processes the test spawns: a copy of the master in a child would keep the
+        // pty alive after `close` (no hang-up, only silence).
+        for fd in [&pty.master, &pty.slave] {
+            fcntl(fd, FcntlArg::F_SETFD(FdFlag::FD_CLOEXEC)).expect("close-on-exec pty");
+        }
         let path = nix::unistd::ttyname(&pty.slave).expect("the slave's device path");
         let shared = Arc::new(Mutex::new(Shared {
             card: Card::new(config.home),
@@ -345,6 +381,10 @@ impl Emulator {
             close_after: None,
             close_now: false,
             device_number: config.device_number,
+            stall_until: None,
+            reply_faults: VecDeque::new(),
+            injected: Vec::new(),
+            started: Instant::now(),
         }));
         let stop = Arc::new(AtomicBool::new(false));
         let thread = {
@@ -387,6 +427,34 @@ impl Emulator {
             }
             std::thread::sleep(Duration::from_millis(1));
         }
+    }
+
+    /// Time since the emulator started (the clock of [`Record::at`]).
+    pub fn now(&self) -> Duration {
+        self.lock().started.elapsed()
+    }
+
+    /// Makes the line misbehave (see [`LineFault`]); returns when it was injected (emulator time).
+    pub fn inject(&self, fault: LineFault) -> Duration {
+        let mut s = self.lock();
+        let at = s.started.elapsed();
+        match &fault {
+            LineFault::Hiccup(d) => s.stall_until = Some(Instant::now() + *d),
+            other => s.reply_faults.push_back(other.clone()),
+        }
+        s.injected.push((at, fault));
+        at
+    }
+
+    /// Every fault injected so far, with when.
+    pub fn injected(&self) -> Vec<(Duration, LineFault)> {
+        self.lock().injected.clone()
+    }
+
+    /// Whether a hiccup is still going on or a reply fault still waits for its reply.
+    pub fn fault_pending(&self) -> bool {
+        let s = self.lock();
+        s.stall_until.is_some_and(|t| Instant::now() < t) || !s.reply_faults.is_empty()
     }
 
     pub fn clear_log(&self) {
@@ -478,7 +546,7 @@ fn write_all(master: &OwnedFd, mut bytes: &[u8]) {
 
 /// The emulator thread: read, parse, act, answer; the ramps advance every 10 ms.
 fn run(master: OwnedFd, shared: &Mutex<Shared>, stop: &AtomicBool) {
-    let start = Instant::now();
+    let start = shared.lock().unwrap_or_else(|e| e.into_inner()).started;
     let mut next_tick = start + TICK;
     let mut parser = Parser::default();
     let mut buf = [0u8; 256];
@@ -490,6 +558,11 @@ fn run(master: OwnedFd, shared: &Mutex<Shared>, stop: &AtomicBool) {
         }
         if s.close_now {
             return; // drops the master: the slave side hangs up
+        }
+        if s.stall_until.is_some_and(|t| Instant::now() < t) {
+            drop(s);
+            std::thread::sleep(Duration::from_millis(1));
+            continue;
         }
         // An error is EAGAIN (nothing to read) or EIO (no slave open right now): nothing read either way.
         let n: usize = nix::unistd::read(&master, &mut buf).unwrap_or_default();
@@ -513,10 +586,13 @@ fn handle(s: &mut Shared, master: &OwnedFd, packet: Packet, at: Duration) -> boo
         Framing::Compact => true,
         Framing::Pololu { device } => device == s.device_number,
     };
-    let ramping = s.card.ramping();
-    let reply = if applied { s.card.apply(&packet.decoded) } else { Vec::new() };
+    let (ramping, before, positions) = (s.card.ramping(), s.card.targets, s.card.positions);
+    let mut reply = if applied { s.card.apply(&packet.decoded) } else { Vec::new() };
+    if !reply.is_empty() {
+        reply = misbehave(s, &packet.decoded, reply);
+    }
     let targets = s.card.targets;
-    s.log.push(Record { at, packet, applied, ramping, targets });
+    s.log.push(Record { at, packet, applied, ramping, before, positions, targets });
     if let Some(n) = s.close_after.as_mut() {
         *n = n.saturating_sub(1);
         if *n == 0 {
@@ -527,6 +603,24 @@ fn handle(s: &mut Shared, master: &OwnedFd, packet: Packet, at: Duration) -> boo
         write_all(master, &reply);
     }
     true
+}
+
+/// The reply as the faulty line delivers it.
+fn misbehave(s: &mut Shared, decoded: &Decoded, reply: Vec<u8>) -> Vec<u8> {
+    let Some(fault) = s.reply_faults.front().cloned() else { return reply };
+    let out = match (fault, decoded) {
+        (LineFault::DropByte, _) => reply[..reply.len() - 1].to_vec(),
+        (LineFault::Duplicate, _) => [reply.clone(), reply].concat(),
+        (LineFault::WrongChannel, Decoded::GetPosition { channel }) => {
+            let ch = usize::from(*channel).min(CHANNELS - 1);
+            let other = if ch < 4 { (ch + 1) % 4 } else { ch ^ 1 };
+            s.card.inputs[other].unwrap_or(s.card.positions[other]).to_le_bytes().to_vec()
+        }
+        (LineFault::Garbage(bytes), _) => [bytes, reply].concat(),
+        _ => return reply,
+    };
+    s.reply_faults.pop_front();
+    out
 }
 
 /// The brake outputs at one moment: `high[i]` for `brake_channels[i]` (high = coil energised = released).

@@ -3,6 +3,8 @@
 
 pub mod cli;
 pub mod maestro_emulator;
+pub mod maestro_monitor;
+pub mod maestro_rig;
 pub mod replay;
 
 use rand::rngs::StdRng;

@@ -8,8 +8,11 @@ pub mod driver;
 pub mod protocol;
 pub mod rig;
 pub mod rigfile;
+pub mod watch;
 
-pub use driver::{ActuatorHold, Maestro, MaestroError, ShutdownReport, StartupReport};
+pub use driver::{
+    ActuatorHold, Answer, Maestro, MaestroError, Port, Query, Resync, ShutdownReport, StartupReport,
+};
 pub use protocol::{Command, MaestroErrors, Protocol, ProtocolError, Pulse};
 pub use rig::{MaestroRig, safety_within};
 pub use rigfile::{BrakeState, CalibrationError, RigFile, RigFileError, RigFileErrorKind};

@@ -112,6 +112,10 @@ pub struct MotionSettings {
     pub settle_margin: Duration,
     /// Set Acceleration value for the actuator channels, (0.25 µs)/(10 ms)/(80 ms), 0 = unlimited, max 255.
     pub acceleration: u16,
+    /// The actuators stop where they are, and stay there, when their pulses stop (measured on the rig).
+    /// Only then does a fault stop switch off the pulses of an actuator that may still be moving; default
+    /// `false`: a fault stop leaves every actuator its last target (docs/maestro.md, "Fault stop").
+    pub pulses_off_stops_actuator: bool,
 }
 
 /// Position feedback of one actuator: the potentiometer of a feedback linear servo on an analog input.
@@ -166,7 +170,11 @@ impl Default for RigFile {
                 engage_time: Duration::from_millis(50),
                 release_time: Duration::from_millis(50),
             },
-            motion: MotionSettings { settle_margin: Duration::from_millis(200), acceleration: 0 },
+            motion: MotionSettings {
+                settle_margin: Duration::from_millis(200),
+                acceleration: 0,
+                pulses_off_stops_actuator: false,
+            },
             legs: std::array::from_fn(default_leg),
         }
     }
@@ -225,6 +233,7 @@ struct RawBrakes {
 struct RawMotion {
     settle_margin_ms: Option<u64>,
     acceleration: Option<u16>,
+    pulses_off_stops_actuator: Option<bool>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -338,6 +347,7 @@ impl RawMotion {
         Ok(MotionSettings {
             settle_margin: time_ms("motion.settle_margin_ms", self.settle_margin_ms, d.settle_margin)?,
             acceleration,
+            pulses_off_stops_actuator: self.pulses_off_stops_actuator.unwrap_or(d.pulses_off_stops_actuator),
         })
     }
 }
