@@ -196,9 +196,8 @@ pub enum LineFault {
     DropByte,
     /// The next reply is sent twice.
     Duplicate,
-    /// The next Get Position is answered with another channel's value (an actuator's neighbour's: channel
-    /// 0 with 1's, 3 with 0's; other channels with channel ^ 1's).
-    WrongChannel,
+    /// The next Get Position of channel `asked` is answered with channel `answered`'s value.
+    WrongChannel { asked: u8, answered: u8 },
     /// These bytes go out just before the next reply.
     Garbage(Vec<u8>),
 }
@@ -611,9 +610,10 @@ fn misbehave(s: &mut Shared, decoded: &Decoded, reply: Vec<u8>) -> Vec<u8> {
     let out = match (fault, decoded) {
         (LineFault::DropByte, _) => reply[..reply.len() - 1].to_vec(),
         (LineFault::Duplicate, _) => [reply.clone(), reply].concat(),
-        (LineFault::WrongChannel, Decoded::GetPosition { channel }) => {
-            let ch = usize::from(*channel).min(CHANNELS - 1);
-            let other = if ch < 4 { (ch + 1) % 4 } else { ch ^ 1 };
+        (LineFault::WrongChannel { asked, answered }, Decoded::GetPosition { channel })
+            if asked == *channel =>
+        {
+            let other = usize::from(answered).min(CHANNELS - 1);
             s.card.inputs[other].unwrap_or(s.card.positions[other]).to_le_bytes().to_vec()
         }
         (LineFault::Garbage(bytes), _) => [bytes, reply].concat(),

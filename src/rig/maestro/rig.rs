@@ -228,11 +228,16 @@ impl<P: Port> MaestroRig<P> {
     /// While out of step: one step of the driver's resynchronisation; `Ok` once back in step.
     fn resync(&mut self) -> Result<(), RigError> {
         match self.card.resync() {
-            Ok(Resync::InStep(errors)) if !errors.is_empty() => {
+            Ok(Resync::InStep(errors)) => {
+                // The probe locked every brake again and the card has applied it.
+                let confirmed = self.card.confirmed_writes();
+                self.brakes.iter_mut().filter(|b| !b.released).for_each(|b| b.write = b.write.min(confirmed));
+                if errors.is_empty() {
+                    return Ok(());
+                }
                 self.errors = errors.0;
                 Err(rig_error(MaestroError::CardErrors { errors }))
             }
-            Ok(Resync::InStep(_)) => Ok(()),
             Ok(_) => Err(RigError::OutOfStep { message: self.card.cause().to_string() }),
             Err(e) => Err(self.fail(e)),
         }
@@ -243,8 +248,10 @@ impl<P: Port> MaestroRig<P> {
     /// switched off (and the rig is done: their positions are unknown from here on).
     fn fault_stop(&mut self) -> Result<(), MaestroError> {
         let locked = self.card.lock_brakes(&self.file);
-        if locked.is_ok() {
-            self.note_brakes(&[false; LEGS]);
+        self.note_brakes(&[false; LEGS]);
+        if locked.is_err() {
+            // Not sent (a card that takes no bytes): the lock that counts is the resynchronisation's.
+            self.brakes.iter_mut().filter(|b| b.since.is_none()).for_each(|b| b.write = u64::MAX);
         }
         let moving: Vec<usize> = (0..LEGS).filter(|&k| self.moving(k)).collect();
         if self.file.motion.pulses_off_stops_actuator && !moving.is_empty() && locked.is_ok() {
