@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::maestro_emulator::{BrakeSample, Emulator, PROTOCOL_ERROR, brake_outputs_over_time};
+use common::maestro_emulator::{BrakeSample, Emulator, LineFault, PROTOCOL_ERROR, brake_outputs_over_time};
 use common::maestro_rig::{ACTUATORS, BRAKES, HOME_PULSE, RigRun, demo_polyline, idle_and_clean, send};
 use common::procs::{Proc, Universe, Watcher};
 use rbrps::controller::fault;
@@ -151,6 +151,50 @@ fn a_silent_card_faults_locks_every_brake_and_reset_works_once_it_answers_again(
     let beat = idle.last().unwrap().heartbeat;
     let after = watcher.watch(Duration::from_secs(2), |s, _| s.heartbeat > beat + 40);
     assert!(after.iter().all(idle_and_clean), "IDLE did not last: {:?}", after.last());
+    drop(watcher);
+    rig.stop(controller);
+}
+
+#[test]
+fn a_hiccup_shorter_than_the_reply_timeout_is_no_fault() {
+    // The card stops reading for 120 ms (the reply time-out is 200): the loop waits for the late reply (the
+    // commands that came meanwhile feed the watchdog in the next cycle); the card applies its queued targets
+    // late, and the settling and brake timings follow it (a write counts from the card's answer).
+    let rig = Rig::make("maeshort");
+    let controller = rig.controller();
+    let watcher = rig.u.watcher();
+    watcher.wait_alive();
+    let executor = rig.demo_executor(2);
+    rig.wait_released();
+    for _ in 0..3 {
+        std::thread::sleep(Duration::from_millis(300));
+        rig.emu.inject(LineFault::Hiccup(Duration::from_millis(120)));
+    }
+    let (status, out, err) = executor.wait(Duration::from_secs(30));
+    assert!(status.success(), "a hiccup within the reply time-out failed the run: {out} {err}");
+    rig.check_byte_stream(2, None);
+    drop(watcher);
+    rig.stop(controller);
+}
+
+#[test]
+fn a_card_that_stalls_as_a_brake_locks_still_gets_the_engage_time_before_any_release() {
+    // The card stops for 150 ms (within the 200-ms reply time-out) just as the lock of a pair switch
+    // arrives, and applies it late. The engage time counts from when the card had the lock — the answer to
+    // a query sent after it — not from when it was written: the release must come at least the engage time
+    // after the lock on the card's own clock (rule 2 of the monitor).
+    let rig = Rig::make("maestall");
+    let controller = rig.controller();
+    let watcher = rig.u.watcher();
+    watcher.wait_alive();
+    let executor = rig.demo_executor(1);
+    // Running on pair 1,2 (brakes of legs 3,4 released); the switch to 3,4 locks them first.
+    watcher.watch(Duration::from_secs(10), |s, _| s.mode == 1 && s.pair == [1, 2]);
+    rig.emu.inject(LineFault::HiccupBefore { channel: BRAKES[2], stall: Duration::from_millis(150) });
+    let (status, out, err) = executor.wait(Duration::from_secs(30));
+    assert!(status.success(), "{out} {err}");
+    assert!(!rig.emu.fault_pending(), "the stall never came");
+    rig.check_byte_stream(1, None);
     drop(watcher);
     rig.stop(controller);
 }

@@ -196,3 +196,33 @@ fn a_reply_with_another_legs_pulse() {
 fn stray_bytes_before_a_reply() {
     misbehave_mid_plan("mfgarbage", Moment::MidDrive, |_| LineFault::Garbage(vec![0x55, 0x12, 0x7F]));
 }
+
+#[test]
+fn where_pulses_off_stop_the_actuators_a_fault_mid_drive_switches_them_off_and_the_controller_exits_1() {
+    let rig = format!("{RIG}pulses_off_stops_actuator = true\n");
+    let run = RigRun::new("mfoff", &rig);
+    let plan = default_plan();
+    let controller = run.controller();
+    let watcher = run.u.watcher();
+    watcher.wait_alive();
+    let executor = run.execute(plan);
+    wait_for(&watcher, Moment::MidDrive);
+    let at = run.emu.inject(LineFault::Hiccup(Duration::from_millis(400)));
+    let fault_state = *watcher.watch(Duration::from_secs(5), |s, _| s.mode == 4).last().unwrap();
+    assert!(fault_state.faults & fault::LINK != 0, "faults {}", fault_names(fault_state.faults));
+    // The positions of the actuators that were moving are unknown from here on: the controller stops.
+    let (status, _, err) = controller.wait(Duration::from_secs(5));
+    assert_eq!(status.code(), Some(1), "{err}");
+    assert!(err.contains("switched off the pulses of leg") && !err.contains("panicked"), "{err}");
+    assert_eq!(executor.wait(Duration::from_secs(5)).0.code(), Some(1));
+    let log = run.emu.log();
+    let mut monitor = run.monitor(ENGAGE, SETTLE_MARGIN);
+    (monitor.plan, monitor.stop_at, monitor.pulses_off) = (Some(plan_polyline(plan)), Some(at), true);
+    monitor.assert_clean(&log);
+    // Brakes low first, then pulses off for the legs that were driving (all four, mid-drive).
+    let lock = log.iter().position(|r| r.at >= at && r.targets[4..8].iter().all(|&t| t < 6000)).unwrap();
+    let off = log.iter().position(|r| r.at >= at && r.targets[..4] == [0; 4]).expect("pulses off");
+    assert!(lock < off, "the brakes locked before the pulses went off");
+    drop(watcher);
+    run.u.finish();
+}

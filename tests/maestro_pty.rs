@@ -4,6 +4,7 @@
 mod common;
 
 use common::maestro_emulator::{Decoded, Emulator, Framing, PROTOCOL_ERROR, Parser, brake_outputs_over_time};
+use common::maestro_monitor::{Monitor, pulse_polyline};
 use proptest::prelude::*;
 use rbrps::rig::maestro::protocol::{Command, MaestroErrors, Protocol, Pulse};
 use rbrps::rig::maestro::{ActuatorHold, BrakeState, Maestro, MaestroError, RigFile};
@@ -393,4 +394,35 @@ fn the_brake_decoder_flags_a_brake_change_during_a_ramp() {
     assert!(samples[0].ramping.is_empty(), "{samples:?}");
     assert_eq!(samples[1].high, [true, false, false, false]);
     assert_eq!(samples[1].ramping, [0], "channel 0 was ramping when brake 1 was released");
+}
+
+#[test]
+fn the_monitor_flags_an_actuator_sent_away_while_every_brake_is_locked() {
+    // The driver used as the controller would, then as the fault stop did: a "hold" of leg 1 at
+    // another leg's pulse with every brake locked. Only that last packet breaks rules 4 and 5.
+    let emu = Emulator::start();
+    for c in 0..4 {
+        emu.set_position(c, 6000);
+    }
+    let rig = RigFile::default();
+    let mut m = open(&emu);
+    m.startup(&rig).unwrap();
+    let plan = pulse_polyline(&[[0.3307; 4], [0.3307, 0.3407, 0.3307, 0.3307]]);
+    let mut monitor =
+        Monitor::new([4, 5, 6, 7], [0, 1, 2, 3], Duration::from_millis(50), Duration::from_millis(100));
+    monitor.plan = Some(plan);
+    let locked = BrakeState::Locked;
+    let released = BrakeState::Released;
+    m.set_brakes(&rig, [locked, released, locked, released]).unwrap();
+    std::thread::sleep(Duration::from_millis(60));
+    m.set_actuator_pulses(&rig, [q(6000), q(6200), q(6000), q(6000)]).unwrap(); // half-way along the plan
+    eventually("the ramp ends", || m.get_position(1).unwrap() == q(6200));
+    std::thread::sleep(Duration::from_millis(120));
+    m.set_brakes(&rig, [locked; 4]).unwrap();
+    m.get_errors().unwrap();
+    assert!(monitor.check(&emu.log()).is_empty(), "{:?}", monitor.check(&emu.log()));
+    m.set_actuator_pulses(&rig, [q(6200), q(6200), q(6000), q(6000)]).unwrap();
+    m.get_errors().unwrap();
+    let rules: Vec<u8> = monitor.check(&emu.log()).iter().map(|v| v.rule).collect();
+    assert_eq!(rules, [4, 5], "{:?}", monitor.check(&emu.log()));
 }

@@ -136,8 +136,6 @@ impl<R: Rig> Cycle<'_, R> {
         self.take_commands()?;
         let now = self.now();
         let reading = self.rig.read(now);
-        // A late servo card can hold the read up to its reply time-out: what came meanwhile feeds the watchdog.
-        self.take_commands()?;
         let out = self.controller.step(now, reading.as_ref().map_err(|e| e.fault_code()));
         let lost = match &reading {
             Err(e) if e.is_fatal() => Some(e.clone()),

@@ -192,6 +192,9 @@ pub struct Record {
 pub enum LineFault {
     /// Stop reading and answering for this long (the ramps go on), then serve the queued bytes late.
     Hiccup(Duration),
+    /// The same, starting just before the next packet that changes `channel`'s target, which is held back
+    /// with everything after it (the card stalls as a brake command arrives).
+    HiccupBefore { channel: u8, stall: Duration },
     /// The next reply loses its last byte.
     DropByte,
     /// The next reply is sent twice.
@@ -336,6 +339,10 @@ struct Shared {
     stall_until: Option<Instant>,
     /// Faults waiting for the next reply.
     reply_faults: VecDeque<LineFault>,
+    /// A hiccup waiting for a packet that changes this channel's target.
+    stall_before: Option<(u8, Duration)>,
+    /// Packets a hiccup held back, in order.
+    deferred: VecDeque<Packet>,
     /// Every fault injected, with when (emulator time).
     injected: Vec<(Duration, LineFault)>,
     started: Instant,
@@ -382,6 +389,8 @@ impl Emulator {
             device_number: config.device_number,
             stall_until: None,
             reply_faults: VecDeque::new(),
+            stall_before: None,
+            deferred: VecDeque::new(),
             injected: Vec::new(),
             started: Instant::now(),
         }));
@@ -439,6 +448,7 @@ impl Emulator {
         let at = s.started.elapsed();
         match &fault {
             LineFault::Hiccup(d) => s.stall_until = Some(Instant::now() + *d),
+            LineFault::HiccupBefore { channel, stall } => s.stall_before = Some((*channel, *stall)),
             other => s.reply_faults.push_back(other.clone()),
         }
         s.injected.push((at, fault));
@@ -453,7 +463,9 @@ impl Emulator {
     /// Whether a hiccup is still going on or a reply fault still waits for its reply.
     pub fn fault_pending(&self) -> bool {
         let s = self.lock();
-        s.stall_until.is_some_and(|t| Instant::now() < t) || !s.reply_faults.is_empty()
+        s.stall_until.is_some_and(|t| Instant::now() < t)
+            || !s.reply_faults.is_empty()
+            || s.stall_before.is_some()
     }
 
     pub fn clear_log(&self) {
@@ -563,11 +575,19 @@ fn run(master: OwnedFd, shared: &Mutex<Shared>, stop: &AtomicBool) {
             std::thread::sleep(Duration::from_millis(1));
             continue;
         }
+        // After a hiccup, the packets it held back come first.
+        while let Some(packet) = s.deferred.pop_front() {
+            if !handle(&mut s, &master, packet, start.elapsed()) {
+                return;
+            }
+        }
         // An error is EAGAIN (nothing to read) or EIO (no slave open right now): nothing read either way.
         let n: usize = nix::unistd::read(&master, &mut buf).unwrap_or_default();
         for &byte in &buf[..n] {
             for packet in parser.push(byte) {
-                if !handle(&mut s, &master, packet, start.elapsed()) {
+                if holds_back(&mut s, &packet) {
+                    s.deferred.push_back(packet);
+                } else if !handle(&mut s, &master, packet, start.elapsed()) {
                     return;
                 }
             }
@@ -577,6 +597,29 @@ fn run(master: OwnedFd, shared: &Mutex<Shared>, stop: &AtomicBool) {
             std::thread::sleep(Duration::from_millis(1));
         }
     }
+}
+
+/// Whether a hiccup holds the packet back: one is going on, or starts at this packet.
+fn holds_back(s: &mut Shared, packet: &Packet) -> bool {
+    if !s.deferred.is_empty() || s.stall_until.is_some_and(|t| Instant::now() < t) {
+        return true;
+    }
+    let Some((channel, stall)) = s.stall_before else { return false };
+    let changes = match &packet.decoded {
+        Decoded::SetTarget { channel: c, target } => {
+            *c == channel && *target != s.card.targets[usize::from(*c)]
+        }
+        Decoded::SetMultipleTargets { first_channel, targets } => targets.iter().enumerate().any(|(i, t)| {
+            usize::from(*first_channel) + i == usize::from(channel)
+                && *t != s.card.targets[usize::from(channel)]
+        }),
+        _ => false,
+    };
+    if changes {
+        s.stall_before = None;
+        s.stall_until = Some(Instant::now() + stall);
+    }
+    changes
 }
 
 /// Records and acts on one packet; `false` when the pty must close now.
