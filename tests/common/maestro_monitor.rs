@@ -102,10 +102,10 @@ impl Monitor {
 
     fn last_actuator_change(&self, log: &[Record], at: Duration) -> Option<Duration> {
         log.iter()
+            .rev()
             .filter(|r| r.applied && r.at < at)
-            .filter(|r| self.actuators.iter().any(|&c| r.before[usize::from(c)] != r.targets[usize::from(c)]))
+            .find(|r| self.actuators.iter().any(|&c| r.before[usize::from(c)] != r.targets[usize::from(c)]))
             .map(|r| r.at)
-            .last()
     }
 
     fn check_brakes(&self, log: &[Record], out: &mut Vec<Violation>) {
@@ -134,10 +134,10 @@ impl Monitor {
             if !ramping.is_empty() {
                 v(at, 3, format!("brakes changed while channels {ramping:?} ramped"));
             }
-            if let Some(moved) = self.last_actuator_change(log, at) {
-                if at - moved < self.settle_margin {
-                    v(at, 3, format!("brakes changed {:?} after an actuator target changed", at - moved));
-                }
+            if let Some(moved) = self.last_actuator_change(log, at)
+                && at - moved < self.settle_margin
+            {
+                v(at, 3, format!("brakes changed {:?} after an actuator target changed", at - moved));
             }
         }
     }

@@ -229,6 +229,7 @@ impl<P: Port> MaestroRig<P> {
     fn resync(&mut self) -> Result<(), RigError> {
         match self.card.resync() {
             Ok(Resync::InStep(errors)) => {
+                self.awaiting = None;
                 // The probe locked every brake again and the card has applied it.
                 let confirmed = self.card.confirmed_writes();
                 self.brakes.iter_mut().filter(|b| !b.released).for_each(|b| b.write = b.write.min(confirmed));
@@ -271,10 +272,11 @@ impl<P: Port> MaestroRig<P> {
     fn fail(&mut self, e: MaestroError) -> RigError {
         if e.is_link_failure() {
             self.awaiting = None;
-            if let Err(stop) = self.fault_stop() {
-                if stop.is_disconnection() && !e.is_disconnection() {
-                    return rig_error(stop);
-                }
+            if let Err(stop) = self.fault_stop()
+                && stop.is_disconnection()
+                && !e.is_disconnection()
+            {
+                return rig_error(stop);
             }
         }
         rig_error(e)

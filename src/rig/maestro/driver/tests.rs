@@ -31,10 +31,10 @@ impl Read for Script {
 impl Write for Script {
     fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
         self.written.extend_from_slice(buf);
-        if matches!(buf.first(), Some(0x90 | 0x93 | 0xA1)) {
-            if let Some(reply) = self.script.pop_front() {
-                self.incoming.extend(reply);
-            }
+        if matches!(buf.first(), Some(0x90 | 0x93 | 0xA1))
+            && let Some(reply) = self.script.pop_front()
+        {
+            self.incoming.extend(reply);
         }
         Ok(buf.len())
     }
