@@ -26,6 +26,9 @@ const ENGAGE: Duration = Duration::from_millis(60);
 const SETTLE_MARGIN: Duration = Duration::from_millis(150);
 /// What a loaded test machine adds to the controller's cycle and to our view of it.
 const SLACK: Duration = Duration::from_millis(80);
+/// The watchdog is not under test here: 300 ms instead of 100 keeps an executor that a loaded machine
+/// leaves unscheduled for a moment from faulting the run before the line does.
+const WATCHDOG: [&str; 2] = ["--watchdog-ms", "300"];
 
 /// Where in the default plan the line misbehaves.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -42,6 +45,12 @@ enum Moment {
 fn wait_for(watcher: &Watcher, moment: Moment) -> Vec<State> {
     let (mut running, mut previous, mut since) = (0, u32::MAX, Instant::now());
     watcher.watch(Duration::from_secs(30), |s, now| {
+        assert_ne!(
+            s.mode,
+            4,
+            "FAULT before the line misbehaved ({}): is the machine overloaded?",
+            fault_names(s.faults)
+        );
         if s.mode == 1 && previous != 1 {
             running += 1;
             since = now;
@@ -68,7 +77,7 @@ type Make = fn(&State) -> LineFault;
 fn misbehave_mid_plan(tag: &str, moment: Moment, make: Make) {
     let run = RigRun::new(tag, RIG);
     let plan = default_plan();
-    let controller = run.controller();
+    let controller = run.controller_with(&WATCHDOG);
     let watcher = run.u.watcher();
     watcher.wait_alive();
     let executor = run.execute(plan);
@@ -202,7 +211,7 @@ fn where_pulses_off_stop_the_actuators_a_fault_mid_drive_switches_them_off_and_t
     let rig = format!("{RIG}pulses_off_stops_actuator = true\n");
     let run = RigRun::new("mfoff", &rig);
     let plan = default_plan();
-    let controller = run.controller();
+    let controller = run.controller_with(&WATCHDOG);
     let watcher = run.u.watcher();
     watcher.wait_alive();
     let executor = run.execute(plan);

@@ -51,8 +51,15 @@ impl RigRun {
     }
 
     pub fn controller(&self) -> Proc {
+        self.controller_with(&[])
+    }
+
+    /// The controller with more options.
+    pub fn controller_with(&self, extra: &[&str]) -> Proc {
         let rig = self.rig_path().display().to_string();
-        self.u.spawn(&["controller", "--port", self.emu.path_str(), "--rig", &rig, "--json"])
+        let mut args = vec!["controller", "--port", self.emu.path_str(), "--rig", &rig, "--json"];
+        args.extend_from_slice(extra);
+        self.u.spawn(&args)
     }
 
     /// The hidden demo executor: the demonstration trajectory `repeat` times.

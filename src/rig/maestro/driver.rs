@@ -47,20 +47,14 @@
 use super::protocol::{
     Command, MAX_U14, MaestroErrors, Protocol, ProtocolError, Pulse, decode_errors, decode_moving_state,
 };
-use super::rigfile::{BrakeState, CalibrationError, RigFile};
+use super::rigfile::{CalibrationError, RigFile};
 use super::watch::{Implausible, MAX_INPUT, Role, Watch};
-use crate::model::LEGS;
-use std::cmp::Ordering;
 use std::io::{self, Read, Write};
 use std::time::{Duration, Instant};
 use thiserror::Error;
 
 /// The error bits the card documents; a register with others set is not a Get Errors reply.
 const DOCUMENTED_ERRORS: u16 = 0x01FF;
-/// The name of the resynchronisation probe, for messages.
-const PROBE: &str = "the probe (Get Errors and the brake positions)";
-/// Longest drain at start-up: a line that is never quiet for a reply time-out is not a Maestro's.
-const STARTUP_DRAIN: Duration = Duration::from_secs(2);
 
 /// What the driver needs of a port besides reading and writing.
 pub trait Port: Read + Write {
@@ -180,19 +174,6 @@ impl Query {
     }
 }
 
-/// Where a resynchronisation stands after one [`Maestro::resync`] step.
-#[derive(Debug)]
-pub enum Resync {
-    /// Waiting for the line to be quiet.
-    Draining,
-    /// The probe is out; its reply is awaited.
-    Probing,
-    /// Back in step; the error register the probe read (reading cleared it on the card).
-    InStep(MaestroErrors),
-    /// The probe failed (why); the link drains again.
-    ProbeFailed(MaestroError),
-}
-
 #[derive(Debug)]
 enum Link {
     InStep,
@@ -220,34 +201,6 @@ struct Pending {
     expected: usize,
     /// Writes before it: the card has applied them all once it answers.
     writes_before: u64,
-}
-
-/// How an actuator was left by [`Maestro::startup`] or [`Maestro::hold_actuators`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ActuatorHold {
-    /// The card was sending this pulse; its target is now that pulse, so any ramp stops there.
-    Held(Pulse),
-    /// The card was sending no pulses (position 0): nothing was sent, the actuator stays where it was and
-    /// nobody knows where that is (unless feedback says). Its first target makes it travel at full speed
-    /// from an unknown place: wait [`RigFile::full_stroke_time`] before trusting it stands still.
-    Off,
-}
-
-/// What start-up found.
-#[derive(Debug, Clone, PartialEq)]
-pub struct StartupReport {
-    /// The card's error register as start-up read it (reading clears it on the card).
-    pub errors: MaestroErrors,
-    pub actuators: [ActuatorHold; LEGS],
-    /// Measured lengths of the legs with declared feedback, metres.
-    pub feedback: [Option<f64>; LEGS],
-}
-
-/// What shutdown did: every brake output low; the actuators keep the last target this host sent (`None`:
-/// it sent none), which the card ramps to — nothing was read to decide it.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ShutdownReport {
-    pub targets: [Option<Pulse>; LEGS],
 }
 
 /// A Maestro on a byte port.
@@ -607,330 +560,6 @@ impl<P: Port> Maestro<P> {
         self.confirmed = p.writes_before;
         Ok(answer)
     }
-
-    /// One step of the resynchronisation (module doc); never blocks. In step already: `InStep` with no errors.
-    pub fn resync(&mut self) -> Result<Resync, MaestroError> {
-        let now = Instant::now();
-        self.gone(PROBE)?;
-        let last_byte = match self.link {
-            Link::InStep => return Ok(Resync::InStep(MaestroErrors(0))),
-            Link::Gone { .. } => unreachable!("refused above"),
-            Link::Probing { .. } => {
-                let collected = self.collect_probe(now);
-                return self.guard(collected);
-            }
-            Link::Draining { last_byte } => last_byte,
-        };
-        let drained = self.drain();
-        if self.guard(drained)? > 0 {
-            self.link = Link::Draining { last_byte: now };
-            return Ok(Resync::Draining);
-        }
-        if now.saturating_duration_since(last_byte) < self.timeout {
-            return Ok(Resync::Draining);
-        }
-        let sent = self.send_probe();
-        match self.guard(sent) {
-            Ok(()) => Ok(Resync::Probing),
-            Err(e) if e.is_disconnection() => Err(e),
-            // Could not send it (a full buffer, a stalled card): drain on, try again.
-            Err(e) => {
-                self.link = Link::Draining { last_byte: now };
-                Ok(Resync::ProbeFailed(e))
-            }
-        }
-    }
-
-    /// Reads and discards what is waiting (at most a few kilobytes a call); returns how many bytes.
-    fn drain(&mut self) -> Result<usize, MaestroError> {
-        let err = |e| link_error("a drain", self.timeout, e);
-        let mut buf = [0u8; 256];
-        let mut total = 0;
-        while total < 4096 {
-            let waiting = self.port.bytes_waiting().map_err(err)?;
-            if waiting == 0 {
-                break;
-            }
-            let n = waiting.min(buf.len());
-            match self.port.read(&mut buf[..n]) {
-                Ok(0) => {
-                    return Err(MaestroError::Disconnected {
-                        command: "a drain",
-                        message: "end of file".into(),
-                    });
-                }
-                Ok(n) => total += n,
-                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
-                Err(e) => return Err(err(e)),
-            }
-        }
-        Ok(total)
-    }
-
-    /// The line was quiet: clear the input, lock the brakes (again), ask what the probe asks.
-    fn send_probe(&mut self) -> Result<(), MaestroError> {
-        self.port.discard_input().map_err(|e| link_error(PROBE, self.timeout, e))?;
-        let (channels, lows): (Vec<u8>, Vec<Pulse>) = self.brakes.iter().copied().unzip();
-        if !channels.is_empty() {
-            self.set_channel_targets(&channels, &lows)?;
-        }
-        let mut bytes = Command::GetErrors.encode(self.protocol)?;
-        for &channel in &channels {
-            bytes.extend(Command::GetPosition { channel }.encode(self.protocol)?);
-        }
-        self.write_raw(PROBE, &bytes)?;
-        self.link = Link::Probing { sent: Instant::now(), reply: Vec::new(), writes_before: self.writes - 1 };
-        Ok(())
-    }
-
-    fn collect_probe(&mut self, now: Instant) -> Result<Resync, MaestroError> {
-        let expected = 2 + 2 * self.brakes.len();
-        let err = |e| link_error(PROBE, self.timeout, e);
-        let waiting = self.port.bytes_waiting().map_err(err)?;
-        let Link::Probing { sent, reply, writes_before } = &mut self.link else {
-            unreachable!("collecting a probe that is not out")
-        };
-        if waiting > 0 {
-            // One byte more than expected is enough to know there is too much.
-            let mut buf = vec![0u8; waiting.min(expected + 1 - reply.len())];
-            match self.port.read(&mut buf) {
-                Ok(0) => {
-                    return Err(MaestroError::Disconnected { command: PROBE, message: "end of file".into() });
-                }
-                Ok(n) => reply.extend_from_slice(&buf[..n]),
-                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
-                Err(e) => return Err(err(e)),
-            }
-        }
-        let (sent, writes_before, reply) = (*sent, *writes_before, reply.clone());
-        let done = now.saturating_duration_since(sent) >= self.timeout;
-        if reply.len() <= expected && !done {
-            return Ok(Resync::Probing);
-        }
-        let verdict = match reply.len().cmp(&expected) {
-            Ordering::Greater => Err(MaestroError::Unsolicited { bytes: 1, when: "after the probe's reply" }),
-            Ordering::Less => Err(MaestroError::Timeout {
-                command: PROBE,
-                timeout: self.timeout,
-                received: reply.len(),
-                expected,
-            }),
-            Ordering::Equal => self.check_probe(&reply, sent),
-        };
-        match verdict {
-            Ok(errors) => {
-                self.link = Link::InStep;
-                self.cause.clear();
-                self.confirmed = writes_before;
-                Ok(Resync::InStep(errors))
-            }
-            Err(e) => {
-                self.link = Link::Draining { last_byte: now };
-                Ok(Resync::ProbeFailed(e))
-            }
-        }
-    }
-
-    /// The probe's reply, known to the byte: the error register (documented bits only), each brake low.
-    fn check_probe(&mut self, reply: &[u8], sent: Instant) -> Result<MaestroErrors, MaestroError> {
-        let implausible = |channel, reason| MaestroError::Implausible { command: PROBE, channel, reason };
-        let errors = check_errors(&reply[..2]).map_err(|r| implausible(None, r))?;
-        for (k, &(channel, low)) in self.brakes.iter().enumerate() {
-            let value = u16::from_le_bytes([reply[2 + 2 * k], reply[3 + 2 * k]]);
-            if value != low.quarter_micros() {
-                let (lo, hi) = (low.quarter_micros(), low.quarter_micros());
-                return Err(implausible(Some(channel), Implausible::OffTheRamp { value, lo, hi }));
-            }
-        }
-        self.watch.on_query_sent();
-        for &(channel, low) in &self.brakes {
-            self.watch.channel_mut(channel).accept(low.quarter_micros(), sent);
-        }
-        Ok(errors)
-    }
-
-    /// Resynchronises, waiting: drains (giving up when the line is never quiet), then one probe.
-    pub fn resync_blocking(&mut self) -> Result<MaestroErrors, MaestroError> {
-        let give_up = Instant::now() + STARTUP_DRAIN;
-        loop {
-            match self.resync()? {
-                Resync::InStep(errors) => return Ok(errors),
-                Resync::ProbeFailed(e) => return Err(e),
-                Resync::Draining if Instant::now() > give_up => {
-                    return Err(MaestroError::Unsolicited { bytes: 0, when: "without a pause, unasked" });
-                }
-                Resync::Draining | Resync::Probing => std::thread::sleep(Duration::from_millis(1)),
-            }
-        }
-    }
-
-    pub fn set_target(&mut self, channel: u8, target: Pulse) -> Result<(), MaestroError> {
-        self.send(&Command::SetTarget { channel, target })
-    }
-
-    /// Targets for the contiguous channels `first_channel, first_channel + 1, …` in one write.
-    pub fn set_targets(&mut self, first_channel: u8, targets: &[Pulse]) -> Result<(), MaestroError> {
-        self.send(&Command::SetMultipleTargets { first_channel, targets: targets.to_vec() })
-    }
-
-    /// Speed limit in (0.25 µs)/(10 ms); 0 = unlimited.
-    pub fn set_speed(&mut self, channel: u8, speed: u16) -> Result<(), MaestroError> {
-        self.send(&Command::SetSpeed { channel, speed })
-    }
-
-    /// Acceleration limit in (0.25 µs)/(10 ms)/(80 ms); 0 = unlimited.
-    pub fn set_acceleration(&mut self, channel: u8, acceleration: u16) -> Result<(), MaestroError> {
-        self.send(&Command::SetAcceleration { channel, acceleration })
-    }
-
-    /// The pulse the card is sending on a servo or output channel (not the actuator's physical position).
-    pub fn get_position(&mut self, channel: u8) -> Result<Pulse, MaestroError> {
-        match self.query(Query::Position(channel))? {
-            Answer::Pulse(p) => Ok(p),
-            other => unreachable!("Get Position answered {other:?}"),
-        }
-    }
-
-    /// The reading of a channel configured as an input: 0–1023 for 0–5 V on an analog channel.
-    pub fn read_input(&mut self, channel: u8) -> Result<u16, MaestroError> {
-        match self.query(Query::Input(channel))? {
-            Answer::Input(raw) => Ok(raw),
-            other => unreachable!("Get Position answered {other:?}"),
-        }
-    }
-
-    /// Whether a speed- or acceleration-limited ramp is still running (Mini Maestro only).
-    pub fn get_moving_state(&mut self) -> Result<bool, MaestroError> {
-        match self.query(Query::MovingState)? {
-            Answer::Moving(m) => Ok(m),
-            other => unreachable!("Get Moving State answered {other:?}"),
-        }
-    }
-
-    /// The error register; the card clears it on this read.
-    pub fn get_errors(&mut self) -> Result<MaestroErrors, MaestroError> {
-        match self.query(Query::Errors)? {
-            Answer::Errors(e) => Ok(e),
-            other => unreachable!("Get Errors answered {other:?}"),
-        }
-    }
-
-    /// Sends every channel to its home setting (as configured in the Control Center).
-    pub fn go_home(&mut self) -> Result<(), MaestroError> {
-        self.send(&Command::GoHome)
-    }
-
-    /// Targets for the given channels: one Set Multiple Targets when they are a contiguous block (the 4
-    /// actuators, the 4 brakes by default), else one Set Target each.
-    pub fn set_channel_targets(&mut self, channels: &[u8], targets: &[Pulse]) -> Result<(), MaestroError> {
-        debug_assert_eq!(channels.len(), targets.len());
-        match contiguous(channels) {
-            Some(first) if channels.len() > 1 => self.set_targets(first, targets),
-            _ => channels.iter().zip(targets).try_for_each(|(&c, &t)| self.set_target(c, t)),
-        }
-    }
-
-    /// The four actuator targets (leg 1 first), in one write when the channels allow.
-    pub fn set_actuator_pulses(&mut self, rig: &RigFile, pulses: [Pulse; LEGS]) -> Result<(), MaestroError> {
-        self.set_channel_targets(&rig.actuator_channels(), &pulses)
-    }
-
-    /// The four actuator targets for leg lengths in metres; nothing is sent if any length is outside its
-    /// calibrated stroke.
-    pub fn set_lengths(&mut self, rig: &RigFile, lengths: [f64; LEGS]) -> Result<(), MaestroError> {
-        let mut pulses = [Pulse::OFF; LEGS];
-        for (leg, &length) in lengths.iter().enumerate() {
-            pulses[leg] = rig.length_to_pulse(leg, length)?;
-        }
-        self.set_actuator_pulses(rig, pulses)
-    }
-
-    /// The four brake outputs (leg 1 first), in one write when the channels allow. No rule is checked here;
-    /// while the link is unverified only locking goes out.
-    pub fn set_brakes(&mut self, rig: &RigFile, states: [BrakeState; LEGS]) -> Result<(), MaestroError> {
-        let targets = states.map(|s| rig.brake_target(s));
-        self.set_channel_targets(&rig.brake_channels(), &targets)
-    }
-
-    /// Every brake output low: the safe state, sent whatever the link's state.
-    pub fn lock_brakes(&mut self, rig: &RigFile) -> Result<(), MaestroError> {
-        self.set_brakes(rig, [BrakeState::Locked; LEGS])
-    }
-
-    /// The pulses the card is sending to the four actuators (leg 1 first).
-    pub fn actuator_pulses(&mut self, rig: &RigFile) -> Result<[Pulse; LEGS], MaestroError> {
-        let mut pulses = [Pulse::OFF; LEGS];
-        for (leg, channel) in rig.actuator_channels().into_iter().enumerate() {
-            pulses[leg] = self.get_position(channel)?;
-        }
-        Ok(pulses)
-    }
-
-    /// The brake outputs as the card drives them (leg 1 first): an output channel's position at or above 6000
-    /// is high (released). This is the card's output level, not a measurement of the brake itself.
-    pub fn brake_states(&mut self, rig: &RigFile) -> Result<[BrakeState; LEGS], MaestroError> {
-        let mut states = [BrakeState::Locked; LEGS];
-        for (leg, channel) in rig.brake_channels().into_iter().enumerate() {
-            if self.get_position(channel)?.is_output_high() {
-                states[leg] = BrakeState::Released;
-            }
-        }
-        Ok(states)
-    }
-
-    /// Measured leg lengths from the feedback inputs the rig file declares (`None` for legs without).
-    pub fn read_feedback_lengths(&mut self, rig: &RigFile) -> Result<[Option<f64>; LEGS], MaestroError> {
-        let mut lengths = [None; LEGS];
-        for (leg, cal) in rig.legs.iter().enumerate() {
-            if let Some(f) = &cal.feedback {
-                let raw = self.read_input(f.channel)?;
-                lengths[leg] = rig.feedback_to_length(leg, raw)?;
-            }
-        }
-        Ok(lengths)
-    }
-
-    /// Stops every actuator where the card's ramp is now: each driven channel's target becomes its current
-    /// pulse, read in step; channels the card is not driving are left alone. (Start-up only: a hold sent
-    /// while a ramp runs lands a little behind it.)
-    pub fn hold_actuators(&mut self, rig: &RigFile) -> Result<[ActuatorHold; LEGS], MaestroError> {
-        let pulses = self.actuator_pulses(rig)?;
-        let channels = rig.actuator_channels();
-        let driven: Vec<usize> = (0..LEGS).filter(|&i| pulses[i] != Pulse::OFF).collect();
-        let held_channels: Vec<u8> = driven.iter().map(|&i| channels[i]).collect();
-        let held_pulses: Vec<Pulse> = driven.iter().map(|&i| pulses[i]).collect();
-        self.set_channel_targets(&held_channels, &held_pulses)?;
-        Ok(pulses.map(|p| if p == Pulse::OFF { ActuatorHold::Off } else { ActuatorHold::Held(p) }))
-    }
-
-    /// Start-up (SPEC §6): nothing from before is trusted, so it begins with a resynchronisation — every
-    /// brake output low (first, because it is the safe state and needs no knowledge of the actuators), the
-    /// line drained, then the probe, whose Get Errors is the card's answer (its bits are reported, not
-    /// judged); then speed and acceleration per actuator channel; then every actuator held where the card has
-    /// it (readings in step, checked against the calibrated range); then the feedback inputs, if any.
-    pub fn startup(&mut self, rig: &RigFile) -> Result<StartupReport, MaestroError> {
-        self.configure(rig);
-        self.mark_out_of_step("start-up");
-        let (channels, lows): (Vec<u8>, Vec<Pulse>) = self.brakes.iter().copied().unzip();
-        self.set_channel_targets(&channels, &lows)?;
-        let errors = self.resync_blocking()?;
-        for (leg, cal) in rig.legs.iter().enumerate() {
-            let speed = rig.speed_to_maestro(cal.speed, leg)?;
-            self.set_speed(cal.actuator_channel, speed)?;
-            self.set_acceleration(cal.actuator_channel, rig.motion.acceleration)?;
-        }
-        let actuators = self.hold_actuators(rig)?;
-        let feedback = self.read_feedback_lengths(rig)?;
-        Ok(StartupReport { errors, actuators, feedback })
-    }
-
-    /// Shutdown (SPEC §6): every brake output low, whatever the link's state. The actuators keep the last
-    /// target this host sent (the card ramps there anyway): nothing is read to decide otherwise, so an
-    /// out-of-step link cannot send them anywhere (docs/maestro.md, "Fault stop").
-    pub fn shutdown(&mut self, rig: &RigFile) -> Result<ShutdownReport, MaestroError> {
-        self.lock_brakes(rig)?;
-        Ok(ShutdownReport { targets: rig.actuator_channels().map(|c| self.last_target(c)) })
-    }
 }
 
 /// A Get Errors reply with only documented bits.
@@ -952,5 +581,10 @@ impl<P: Port> std::fmt::Debug for Maestro<P> {
     }
 }
 
+mod commands;
+mod resync;
 #[cfg(test)]
 mod tests;
+
+pub use commands::{ActuatorHold, ShutdownReport, StartupReport};
+pub use resync::Resync;
