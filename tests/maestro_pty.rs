@@ -4,6 +4,7 @@
 mod common;
 
 use common::maestro_emulator::{Decoded, Emulator, Framing, PROTOCOL_ERROR, Parser, brake_outputs_over_time};
+use common::maestro_monitor::{Monitor, pulse_polyline};
 use proptest::prelude::*;
 use rbrps::rig::maestro::protocol::{Command, MaestroErrors, Protocol, Pulse};
 use rbrps::rig::maestro::{ActuatorHold, BrakeState, Maestro, MaestroError, RigFile};
@@ -60,8 +61,10 @@ fn startup_sends_the_documented_sequence() {
         ]
     );
     assert_eq!(report.feedback, [None; 4]);
-    let mut expected =
-        vec![Decoded::GetErrors, Decoded::SetMultipleTargets { first_channel: 4, targets: vec![4000; 4] }];
+    // Brakes low at once; the line drained; the probe: brakes low again, Get Errors, each brake read back.
+    let brakes = Decoded::SetMultipleTargets { first_channel: 4, targets: vec![4000; 4] };
+    let mut expected = vec![brakes.clone(), brakes, Decoded::GetErrors];
+    expected.extend((4..8).map(|channel| Decoded::GetPosition { channel }));
     for channel in 0..4 {
         expected.push(Decoded::SetSpeed { channel, speed: 8 });
         expected.push(Decoded::SetAcceleration { channel, acceleration: 0 });
@@ -169,10 +172,17 @@ fn a_silent_card_is_a_timeout() {
     assert!(matches!(e, MaestroError::Timeout { received: 0, expected: 2, .. }), "{e}");
     assert!(e.to_string().contains("did not take or answer Get Errors"), "{e}");
     assert!(start.elapsed() < HANG);
-    // Start-up stops at the unanswered Get Errors: nothing is configured on a card that does not answer.
+    // Start-up stops at the unanswered probe: the brakes are locked, nothing is configured on a card that
+    // does not answer.
     let e = m.startup(&RigFile::default()).unwrap_err();
-    assert!(matches!(e, MaestroError::Timeout { .. }) && e.is_link_failure(), "{e}");
-    assert_eq!(emu.commands(), [Decoded::GetErrors, Decoded::GetErrors]);
+    assert!(
+        matches!(e, MaestroError::Timeout { received: 0, expected: 10, .. }) && e.is_link_failure(),
+        "{e}"
+    );
+    let brakes = Decoded::SetMultipleTargets { first_channel: 4, targets: vec![4000; 4] };
+    let mut expected = vec![Decoded::GetErrors, brakes.clone(), brakes, Decoded::GetErrors];
+    expected.extend((4..8).map(|channel| Decoded::GetPosition { channel }));
+    assert_eq!(emu.commands(), expected);
 }
 
 #[test]
@@ -187,8 +197,9 @@ fn a_card_that_goes_silent_mid_run_times_out() {
 #[test]
 fn a_pty_closed_mid_start_up_is_an_error_not_a_hang() {
     let emu = Emulator::start();
-    // Get Errors, the brakes, 8 speed/acceleration packets; then close on the first Get Position, unanswered.
-    emu.close_after(11);
+    // The brakes, the probe (brakes, Get Errors, 4 brake positions), 8 speed/acceleration packets; then close
+    // on the first actuator's Get Position, unanswered.
+    emu.close_after(16);
     let mut m = open(&emu);
     let start = Instant::now();
     let e = m.startup(&RigFile::default()).unwrap_err();
@@ -226,7 +237,7 @@ fn open_refuses_missing_and_busy_ports() {
 }
 
 #[test]
-fn shutdown_holds_the_actuators_and_locks_every_brake() {
+fn shutdown_locks_every_brake_and_leaves_the_actuators_their_last_targets() {
     let emu = Emulator::start();
     for c in 0..4 {
         emu.set_position(c, 6000);
@@ -236,23 +247,25 @@ fn shutdown_holds_the_actuators_and_locks_every_brake() {
     m.startup(&rig).unwrap();
     m.set_brakes(&rig, [BrakeState::Released, BrakeState::Released, BrakeState::Locked, BrakeState::Locked])
         .unwrap();
-    m.set_actuator_pulses(&rig, [q(6100), q(6200), q(6300), q(6400)]).unwrap();
+    let targets = [q(6100), q(6200), q(6300), q(6400)];
+    m.set_actuator_pulses(&rig, targets).unwrap();
     assert_eq!(m.brake_states(&rig).unwrap()[..2], [BrakeState::Released; 2]);
+    let before = emu.log().len();
     let report = m.shutdown(&rig).unwrap();
     // A round trip (Get Position of the brakes): everything before it has reached the card.
     assert_eq!(m.brake_states(&rig).unwrap(), [BrakeState::Locked; 4]);
-    assert!(report.actuators.iter().all(|a| matches!(a, ActuatorHold::Held(_))), "{report:?}");
+    assert_eq!(report.targets, targets.map(Some));
     let brakes = brake_outputs_over_time(&emu.log(), &rig.brake_channels());
     let levels: Vec<Vec<bool>> = brakes.iter().map(|s| s.high.clone()).collect();
     assert_eq!(levels, [vec![false; 4], vec![true, true, false, false], vec![false; 4]]);
-    assert!(brakes.windows(2).all(|w| w[0].at <= w[1].at));
-    // Held where the card had each ramp: the targets equal what Get Position reported.
-    let held = report.actuators.map(|a| match a {
-        ActuatorHold::Held(p) => p.quarter_micros(),
-        ActuatorHold::Off => 0,
-    });
-    assert_eq!([0, 1, 2, 3].map(|c| emu.target(c)), held);
-    assert!(held.iter().all(|&h| (6000..=6400).contains(&h)));
+    // Nothing was read to decide, nothing sent to the actuators: the card ramps on to the last targets.
+    let shutdown: Vec<Decoded> = emu.log()[before..].iter().map(|r| r.packet.decoded.clone()).collect();
+    assert_eq!(shutdown[0], Decoded::SetMultipleTargets { first_channel: 4, targets: vec![4000; 4] });
+    assert!(
+        shutdown[1..].iter().all(|d| matches!(d, Decoded::GetPosition { channel: 4..=7 })),
+        "{shutdown:?}"
+    );
+    assert_eq!([0, 1, 2, 3].map(|c| emu.target(c)), [6100, 6200, 6300, 6400]);
 }
 
 #[test]
@@ -381,4 +394,35 @@ fn the_brake_decoder_flags_a_brake_change_during_a_ramp() {
     assert!(samples[0].ramping.is_empty(), "{samples:?}");
     assert_eq!(samples[1].high, [true, false, false, false]);
     assert_eq!(samples[1].ramping, [0], "channel 0 was ramping when brake 1 was released");
+}
+
+#[test]
+fn the_monitor_flags_an_actuator_sent_away_while_every_brake_is_locked() {
+    // The driver used as the controller would, then as the fault stop did: a "hold" of leg 1 at
+    // another leg's pulse with every brake locked. Only that last packet breaks rules 4 and 5.
+    let emu = Emulator::start();
+    for c in 0..4 {
+        emu.set_position(c, 6000);
+    }
+    let rig = RigFile::default();
+    let mut m = open(&emu);
+    m.startup(&rig).unwrap();
+    let plan = pulse_polyline(&[[0.3307; 4], [0.3307, 0.3407, 0.3307, 0.3307]]);
+    let mut monitor =
+        Monitor::new([4, 5, 6, 7], [0, 1, 2, 3], Duration::from_millis(50), Duration::from_millis(100));
+    monitor.plan = Some(plan);
+    let locked = BrakeState::Locked;
+    let released = BrakeState::Released;
+    m.set_brakes(&rig, [locked, released, locked, released]).unwrap();
+    std::thread::sleep(Duration::from_millis(60));
+    m.set_actuator_pulses(&rig, [q(6000), q(6200), q(6000), q(6000)]).unwrap(); // half-way along the plan
+    eventually("the ramp ends", || m.get_position(1).unwrap() == q(6200));
+    std::thread::sleep(Duration::from_millis(120));
+    m.set_brakes(&rig, [locked; 4]).unwrap();
+    m.get_errors().unwrap();
+    assert!(monitor.check(&emu.log()).is_empty(), "{:?}", monitor.check(&emu.log()));
+    m.set_actuator_pulses(&rig, [q(6200), q(6200), q(6000), q(6000)]).unwrap();
+    m.get_errors().unwrap();
+    let rules: Vec<u8> = monitor.check(&emu.log()).iter().map(|v| v.rule).collect();
+    assert_eq!(rules, [4, 5], "{:?}", monitor.check(&emu.log()));
 }

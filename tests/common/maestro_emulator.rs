@@ -7,14 +7,18 @@
 //! target by `speed` quarter-µs every 10 ms, as on the card; acceleration is recorded but not emulated —,
 //! answers Get Position, Get Errors and Get Moving State, and records every packet with a time stamp and the
 //! channel targets after it. A garbled packet sets the protocol-error bit and sends the channels home, as the
-//! card does. It can be told to stop answering, or to close the pty (an unplugged card).
+//! card does. It can be told to stop answering, or to close the pty (an unplugged card), and to misbehave
+//! on the line ([`LineFault`]): a hiccup (it stops reading and answering for a while, then serves the queued
+//! bytes late — a busy USB hub, a loaded host), a reply that loses a byte, a doubled reply, a Get Position
+//! answered with another channel's value, stray bytes before a reply.
 //!
-//! [`brake_outputs_over_time`] turns a recording into the brake outputs' levels over time, for tests that check
-//! the safety rules in the byte stream.
+//! [`brake_outputs_over_time`] turns a recording into the brake outputs' levels over time;
+//! `maestro_monitor` checks the safety rules on a recording.
 
-use nix::fcntl::{FcntlArg, OFlag, fcntl};
+use nix::fcntl::{FcntlArg, FdFlag, OFlag, fcntl};
 use nix::pty::openpty;
 use nix::sys::termios::{SetArg, cfmakeraw, tcgetattr, tcsetattr};
+use std::collections::VecDeque;
 use std::os::fd::OwnedFd;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -175,8 +179,30 @@ pub struct Record {
     pub applied: bool,
     /// Channels whose position had not reached the target just before the packet.
     pub ramping: Vec<u8>,
+    /// Every channel's target just before the packet.
+    pub before: [u16; CHANNELS],
+    /// Every channel's position (the pulse it sends) just before the packet.
+    pub positions: [u16; CHANNELS],
     /// Every channel's target after the packet.
     pub targets: [u16; CHANNELS],
+}
+
+/// A misbehaving line, injected with [`Emulator::inject`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum LineFault {
+    /// Stop reading and answering for this long (the ramps go on), then serve the queued bytes late.
+    Hiccup(Duration),
+    /// The same, starting just before the next packet that changes `channel`'s target, which is held back
+    /// with everything after it (the card stalls as a brake command arrives).
+    HiccupBefore { channel: u8, stall: Duration },
+    /// The next reply loses its last byte.
+    DropByte,
+    /// The next reply is sent twice.
+    Duplicate,
+    /// The next Get Position of channel `asked` is answered with channel `answered`'s value.
+    WrongChannel { asked: u8, answered: u8 },
+    /// These bytes go out just before the next reply.
+    Garbage(Vec<u8>),
 }
 
 /// The emulated card.
@@ -309,6 +335,17 @@ struct Shared {
     close_after: Option<usize>,
     close_now: bool,
     device_number: u8,
+    /// Neither read nor answer before this.
+    stall_until: Option<Instant>,
+    /// Faults waiting for the next reply.
+    reply_faults: VecDeque<LineFault>,
+    /// A hiccup waiting for a packet that changes this channel's target.
+    stall_before: Option<(u8, Duration)>,
+    /// Packets a hiccup held back, in order.
+    deferred: VecDeque<Packet>,
+    /// Every fault injected, with when (emulator time).
+    injected: Vec<(Duration, LineFault)>,
+    started: Instant,
 }
 
 /// A running emulator. Dropping it stops the thread and closes the pty.
@@ -337,6 +374,11 @@ impl Emulator {
         make_raw(&pty.slave);
         make_raw(&pty.master);
         fcntl(&pty.master, FcntlArg::F_SETFL(OFlag::O_NONBLOCK)).expect("non-blocking master");
+        // Not inherited by the processes the test spawns: a copy of the master in a child would keep the
+        // pty alive after `close` (no hang-up, only silence).
+        for fd in [&pty.master, &pty.slave] {
+            fcntl(fd, FcntlArg::F_SETFD(FdFlag::FD_CLOEXEC)).expect("close-on-exec pty");
+        }
         let path = nix::unistd::ttyname(&pty.slave).expect("the slave's device path");
         let shared = Arc::new(Mutex::new(Shared {
             card: Card::new(config.home),
@@ -345,6 +387,12 @@ impl Emulator {
             close_after: None,
             close_now: false,
             device_number: config.device_number,
+            stall_until: None,
+            reply_faults: VecDeque::new(),
+            stall_before: None,
+            deferred: VecDeque::new(),
+            injected: Vec::new(),
+            started: Instant::now(),
         }));
         let stop = Arc::new(AtomicBool::new(false));
         let thread = {
@@ -387,6 +435,37 @@ impl Emulator {
             }
             std::thread::sleep(Duration::from_millis(1));
         }
+    }
+
+    /// Time since the emulator started (the clock of [`Record::at`]).
+    pub fn now(&self) -> Duration {
+        self.lock().started.elapsed()
+    }
+
+    /// Makes the line misbehave (see [`LineFault`]); returns when it was injected (emulator time).
+    pub fn inject(&self, fault: LineFault) -> Duration {
+        let mut s = self.lock();
+        let at = s.started.elapsed();
+        match &fault {
+            LineFault::Hiccup(d) => s.stall_until = Some(Instant::now() + *d),
+            LineFault::HiccupBefore { channel, stall } => s.stall_before = Some((*channel, *stall)),
+            other => s.reply_faults.push_back(other.clone()),
+        }
+        s.injected.push((at, fault));
+        at
+    }
+
+    /// Every fault injected so far, with when.
+    pub fn injected(&self) -> Vec<(Duration, LineFault)> {
+        self.lock().injected.clone()
+    }
+
+    /// Whether a hiccup is still going on or a reply fault still waits for its reply.
+    pub fn fault_pending(&self) -> bool {
+        let s = self.lock();
+        s.stall_until.is_some_and(|t| Instant::now() < t)
+            || !s.reply_faults.is_empty()
+            || s.stall_before.is_some()
     }
 
     pub fn clear_log(&self) {
@@ -478,7 +557,7 @@ fn write_all(master: &OwnedFd, mut bytes: &[u8]) {
 
 /// The emulator thread: read, parse, act, answer; the ramps advance every 10 ms.
 fn run(master: OwnedFd, shared: &Mutex<Shared>, stop: &AtomicBool) {
-    let start = Instant::now();
+    let start = shared.lock().unwrap_or_else(|e| e.into_inner()).started;
     let mut next_tick = start + TICK;
     let mut parser = Parser::default();
     let mut buf = [0u8; 256];
@@ -491,11 +570,24 @@ fn run(master: OwnedFd, shared: &Mutex<Shared>, stop: &AtomicBool) {
         if s.close_now {
             return; // drops the master: the slave side hangs up
         }
+        if s.stall_until.is_some_and(|t| Instant::now() < t) {
+            drop(s);
+            std::thread::sleep(Duration::from_millis(1));
+            continue;
+        }
+        // After a hiccup, the packets it held back come first.
+        while let Some(packet) = s.deferred.pop_front() {
+            if !handle(&mut s, &master, packet, start.elapsed()) {
+                return;
+            }
+        }
         // An error is EAGAIN (nothing to read) or EIO (no slave open right now): nothing read either way.
         let n: usize = nix::unistd::read(&master, &mut buf).unwrap_or_default();
         for &byte in &buf[..n] {
             for packet in parser.push(byte) {
-                if !handle(&mut s, &master, packet, start.elapsed()) {
+                if holds_back(&mut s, &packet) {
+                    s.deferred.push_back(packet);
+                } else if !handle(&mut s, &master, packet, start.elapsed()) {
                     return;
                 }
             }
@@ -507,16 +599,42 @@ fn run(master: OwnedFd, shared: &Mutex<Shared>, stop: &AtomicBool) {
     }
 }
 
+/// Whether a hiccup holds the packet back: one is going on, or starts at this packet.
+fn holds_back(s: &mut Shared, packet: &Packet) -> bool {
+    if !s.deferred.is_empty() || s.stall_until.is_some_and(|t| Instant::now() < t) {
+        return true;
+    }
+    let Some((channel, stall)) = s.stall_before else { return false };
+    let changes = match &packet.decoded {
+        Decoded::SetTarget { channel: c, target } => {
+            *c == channel && *target != s.card.targets[usize::from(*c)]
+        }
+        Decoded::SetMultipleTargets { first_channel, targets } => targets.iter().enumerate().any(|(i, t)| {
+            usize::from(*first_channel) + i == usize::from(channel)
+                && *t != s.card.targets[usize::from(channel)]
+        }),
+        _ => false,
+    };
+    if changes {
+        s.stall_before = None;
+        s.stall_until = Some(Instant::now() + stall);
+    }
+    changes
+}
+
 /// Records and acts on one packet; `false` when the pty must close now.
 fn handle(s: &mut Shared, master: &OwnedFd, packet: Packet, at: Duration) -> bool {
     let applied = match packet.framing {
         Framing::Compact => true,
         Framing::Pololu { device } => device == s.device_number,
     };
-    let ramping = s.card.ramping();
-    let reply = if applied { s.card.apply(&packet.decoded) } else { Vec::new() };
+    let (ramping, before, positions) = (s.card.ramping(), s.card.targets, s.card.positions);
+    let mut reply = if applied { s.card.apply(&packet.decoded) } else { Vec::new() };
+    if !reply.is_empty() {
+        reply = misbehave(s, &packet.decoded, reply);
+    }
     let targets = s.card.targets;
-    s.log.push(Record { at, packet, applied, ramping, targets });
+    s.log.push(Record { at, packet, applied, ramping, before, positions, targets });
     if let Some(n) = s.close_after.as_mut() {
         *n = n.saturating_sub(1);
         if *n == 0 {
@@ -527,6 +645,25 @@ fn handle(s: &mut Shared, master: &OwnedFd, packet: Packet, at: Duration) -> boo
         write_all(master, &reply);
     }
     true
+}
+
+/// The reply as the faulty line delivers it.
+fn misbehave(s: &mut Shared, decoded: &Decoded, reply: Vec<u8>) -> Vec<u8> {
+    let Some(fault) = s.reply_faults.front().cloned() else { return reply };
+    let out = match (fault, decoded) {
+        (LineFault::DropByte, _) => reply[..reply.len() - 1].to_vec(),
+        (LineFault::Duplicate, _) => [reply.clone(), reply].concat(),
+        (LineFault::WrongChannel { asked, answered }, Decoded::GetPosition { channel })
+            if asked == *channel =>
+        {
+            let other = usize::from(answered).min(CHANNELS - 1);
+            s.card.inputs[other].unwrap_or(s.card.positions[other]).to_le_bytes().to_vec()
+        }
+        (LineFault::Garbage(bytes), _) => [bytes, reply].concat(),
+        _ => return reply,
+    };
+    s.reply_faults.pop_front();
+    out
 }
 
 /// The brake outputs at one moment: `high[i]` for `brake_channels[i]` (high = coil energised = released).
