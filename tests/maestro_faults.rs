@@ -1,7 +1,7 @@
 //! Issue 15: a late or garbled servo card must never move an actuator to another leg's position.
 //!
 //! A real `rbrps controller --port` drives the Maestro emulator on a real pseudo-terminal; a real
-//! `rbrps execute` runs the default plan over iceoryx2; mid-plan the line misbehaves (a hiccup of 150 or
+//! `rbrps execute` runs a long plan (the paper objective's, 8 maneuvers, 31 s) over iceoryx2; mid-plan the line misbehaves (a hiccup of 150 or
 //! 400 ms — the card stops reading and answering, then serves the queued bytes late — mid-drive, mid-switch
 //! or at rest; a reply that loses a byte; a doubled reply; a reply with another channel's value; stray
 //! bytes). In every case: the FAULT (serial link out of step) is published within about one reply time-out,
@@ -30,7 +30,7 @@ const SLACK: Duration = Duration::from_millis(80);
 /// leaves unscheduled for a moment from faulting the run before the line does.
 const WATCHDOG: [&str; 2] = ["--watchdog-ms", "300"];
 
-/// Where in the default plan the line misbehaves.
+/// Where in the plan the line misbehaves.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Moment {
     /// 300 ms into the third drive (step 6: 1.6 s of driving, the legs far apart).
@@ -73,7 +73,7 @@ fn longest_pause(states: &[State]) -> Duration {
 /// The fault to inject, once the moment has come (the wrong-channel reply needs the legs' pulses).
 type Make = fn(&State) -> LineFault;
 
-/// Runs the default plan, makes the line misbehave at `moment`, and checks everything the issue asks.
+/// Runs the plan, makes the line misbehave at `moment`, and checks everything the issue asks.
 fn misbehave_mid_plan(tag: &str, moment: Moment, make: Make) {
     let run = RigRun::new(tag, RIG);
     let plan = default_plan();

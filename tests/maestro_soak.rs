@@ -2,7 +2,8 @@
 //!
 //!     cargo test --release --locked --test maestro_soak -- --ignored --nocapture
 //!
-//! 20 runs of the default plan on the emulated card, each with 2–5 events at seeded random moments of its
+//! 20 runs of a long plan (`rbrps plan --objective paper`, 8 maneuvers and 31 s, like the default plan before the
+//! plan objectives) on the emulated card, each with 2–5 events at seeded random moments of its
 //! first 42 s: half of them hiccups of 20–60 ms (within the 100-ms reply time-out: late but whole replies,
 //! which must not fault), the other half line faults of seeded random kinds — hiccups of 150–450 ms, lost
 //! bytes, doubled replies, another leg's pulse, 1–4 stray bytes. After each FAULT

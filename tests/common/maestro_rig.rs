@@ -113,14 +113,16 @@ pub fn fault_names(bits: u32) -> String {
     fault::names(bits).join(", ")
 }
 
-/// The default plan (`rbrps plan`: home to the default goal), planned once per test binary.
+/// A plan of many maneuvers between the default poses (`rbrps plan --objective paper`: home to the default
+/// goal through the roadmap, 8 maneuvers and 31 s; the default objective does it in one), planned once per test
+/// binary, so that a fault can come mid-drive, mid-switch or at rest well inside it.
 pub fn default_plan() -> &'static Path {
     static PLAN: OnceLock<PathBuf> = OnceLock::new();
     PLAN.get_or_init(|| {
         // The planner is deterministic and writes atomically: a fixed name is safe to share.
         let path = Path::new(env!("CARGO_TARGET_TMPDIR")).join("maestro-default-plan.json");
         let out = std::process::Command::new(env!("CARGO_BIN_EXE_rbrps"))
-            .args(["plan", "--out", path.to_str().unwrap()])
+            .args(["plan", "--objective", "paper", "--out", path.to_str().unwrap()])
             .output()
             .expect("run rbrps plan");
         assert!(out.status.success(), "rbrps plan: {}", String::from_utf8_lossy(&out.stderr));
