@@ -1,5 +1,6 @@
-//! Logging to Rerun through the library: the robot drawn from its model, a small roadmap with the route
-//! through it, and the plan played back on the `time` and `step` timelines, with the default blueprint.
+//! Logging to Rerun through the library: the robot drawn from its URDF (as Rerun's URDF importer lays it out)
+//! with its joints moved by the kinematics, a small roadmap with the route through it, and the plan played
+//! back on the `time` and `step` timelines, with the default blueprint.
 //!
 //! `cargo run --release --example record [-- OUT.rrd [FILE.urdf]]` (default `example.rrd`, the built-in
 //! robot), then `rerun OUT.rrd`. To stream to a running viewer instead, open the stream with
@@ -23,11 +24,12 @@ fn record(model: &RobotModel, samples: usize, out: &Path) -> Result<Plan, Box<dy
     let plan = Plan::from_route(model, &model.home, &goal, &route);
 
     // Planning is done: only now open the stream, so that the planner never waits on the file or a viewer.
+    let scene = viz::UrdfScene::new(model)?;
     let rec = rerun::RecordingStreamBuilder::new(viz::APP_ID).save(out)?;
-    viz::plan_blueprint().send(&rec)?;
-    viz::log_robot(&rec, model)?;
+    viz::plan_blueprint(model).send(&rec)?;
+    viz::log_robot(&rec, model, &scene)?;
     viz::log_roadmap(&rec, model, &roadmap, Some(&route))?;
-    viz::log_plan(&rec, model, &viz::simulate(model, &plan)?)?;
+    viz::log_plan(&rec, model, &scene, &viz::simulate(model, &plan)?)?;
     rec.flush_blocking()?;
     Ok(plan)
 }

@@ -1,57 +1,19 @@
 //! Recordings read back with Rerun's own reader (the pinned 0.36.3 `dataframe` query engine): a file that
 //! this Rerun cannot decode fails here. Each test runs the `rbrps` binary with `--record` into a temporary
-//! directory and checks the entity paths, the archetypes logged on them, and the timelines.
+//! directory and checks the entity paths, the archetypes logged on them, and the timelines. The robot's
+//! URDF layout, its joints and the roadmap's styling are checked in `recordings_urdf.rs`.
 
 mod common;
 
 use common::procs::Universe;
-use rerun::dataframe::{ChunkStoreConfig, QueryEngine, QueryExpression, StorageEngine, TimelineName};
-use rerun::external::re_chunk_store::ChunkStore;
-use std::collections::{BTreeMap, BTreeSet};
+use common::rrd::{Engine, archetypes, assert_has, check_loops, load, rows, with_store};
+use rerun::dataframe::TimelineName;
+use std::collections::BTreeSet;
 use std::path::Path;
 use std::process::Command;
 
 fn rbrps(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_rbrps")).args(args).output().expect("rbrps runs")
-}
-
-/// The recording store of an `.rrd` file, and whether a blueprint came with it.
-fn load(path: &Path) -> (QueryEngine<StorageEngine>, bool) {
-    let stores = QueryEngine::from_rrd_filepath(&ChunkStoreConfig::DEFAULT, path)
-        .expect("Rerun 0.36.3 reads the file");
-    let blueprint = stores.keys().any(|id| !id.is_recording());
-    let (_, engine) = stores.into_iter().find(|(id, _)| id.is_recording()).expect("a recording store");
-    (engine, blueprint)
-}
-
-/// Entity path → the archetypes logged on it (short names, e.g. `Capsules3D`).
-fn archetypes(engine: &QueryEngine<StorageEngine>) -> BTreeMap<String, BTreeSet<String>> {
-    let mut out: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
-    for c in engine.schema().components {
-        let arch = c.archetype.map(|a| a.short_name().to_string()).unwrap_or_default();
-        out.entry(c.entity_path.to_string()).or_default().insert(arch);
-    }
-    out
-}
-
-fn with_store<R>(engine: &QueryEngine<StorageEngine>, f: impl FnOnce(&ChunkStore) -> R) -> R {
-    use rerun::dataframe::external::re_query::StorageEngineLike as _;
-    engine.engine.with(|store, _| f(store))
-}
-
-/// Rows of `entity` on `timeline`.
-fn rows(engine: &QueryEngine<StorageEngine>, timeline: &'static str, entity: &str) -> u64 {
-    let query = QueryExpression {
-        filtered_index: Some(TimelineName::from(timeline)),
-        view_contents: Some([(entity.into(), None)].into_iter().collect()),
-        ..Default::default()
-    };
-    engine.query(query).num_rows()
-}
-
-fn assert_has(map: &BTreeMap<String, BTreeSet<String>>, entity: &str, archetype: &str) {
-    let found = map.get(entity).unwrap_or_else(|| panic!("no entity {entity}; entities: {:?}", map.keys()));
-    assert!(found.contains(archetype), "{entity} has {found:?}, not {archetype}");
 }
 
 #[test]
@@ -85,12 +47,19 @@ fn a_plan_recording_has_the_robot_the_series_the_roadmap_and_both_timelines() {
     assert!(blueprint, "the default blueprint is in the file");
     let map = archetypes(&engine);
     for (entity, arch) in [
-        ("/robot/base", "Cylinders3D"),
+        ("/4rbrps", "CoordinateFrame"),
+        ("/4rbrps/visual_geometries/base_link/visual_0", "Cylinders3D"),
+        ("/4rbrps/visual_geometries/leg2_tip/visual_1", "Ellipsoids3D"),
+        ("/4rbrps/collision_geometries/cylinder/platform/collision_0", "Cylinders3D"),
+        ("/tf_static", "Transform3D"),
+        ("/transforms/leg1_lock", "Transform3D"),
+        ("/transforms/leg4_slide", "Scalars"),
+        ("/transforms/platform_home", "Transform3D"),
         ("/robot/base/anchors", "Points3D"),
-        ("/robot/platform", "Transform3D"),
-        ("/robot/platform/disc", "Cylinders3D"),
         ("/robot/platform/anchors", "Points3D"),
-        ("/robot/legs", "Capsules3D"),
+        ("/robot/platform/anchors", "CoordinateFrame"),
+        ("/robot/platform/outline", "LineStrips3D"),
+        ("/robot/brakes", "Cylinders3D"),
         ("/plan/via", "Points3D"),
         ("/plan/path", "LineStrips3D"),
         ("/plan/log", "TextLog"),
@@ -102,7 +71,10 @@ fn a_plan_recording_has_the_robot_the_series_the_roadmap_and_both_timelines() {
         ("/roadmap/nodes", "Points3D"),
         ("/roadmap/edges", "LineStrips3D"),
         ("/roadmap/route", "LineStrips3D"),
+        ("/roadmap/route/nodes", "Points3D"),
+        ("/roadmap/backbone", "LineStrips3D"),
         ("/graph/roadmap", "GraphNodes"),
+        ("/graph/nodes", "GraphNodes"),
         ("/graph/roadmap", "GraphEdges"),
         ("/graph/route", "GraphEdges"),
         ("/singularity/pair_34/inv_cond", "DepthImage"),
@@ -119,12 +91,14 @@ fn a_plan_recording_has_the_robot_the_series_the_roadmap_and_both_timelines() {
     assert_eq!(time.min().as_i64(), 0);
     assert!((time.max().as_i64() as f64 * 1e-9 - duration).abs() < 1e-6, "{time:?} vs {duration} s");
     assert_eq!((step.min().as_i64(), step.max().as_i64()), (0, steps as i64));
-    assert_eq!(rows(&engine, "step", "/robot/legs"), steps as u64 + 1);
+    assert_eq!(rows(&engine, "step", "/robot/brakes"), steps as u64 + 1);
+    assert_eq!(rows(&engine, "step", "/transforms/leg3_swing"), steps as u64 + 1);
     assert_eq!(rows(&engine, "step", "/plan/log"), steps as u64 + 1);
     // A few dozen samples per drive on the time timeline.
     let drives =
         json["plan"]["steps"].as_array().unwrap().iter().filter(|s| s.get("drive").is_some()).count();
-    assert!(rows(&engine, "time", "/robot/legs") >= 24 * drives as u64);
+    assert!(rows(&engine, "time", "/robot/brakes") >= 24 * drives as u64);
+    assert!(rows(&engine, "time", "/transforms/platform_home") >= 24 * drives as u64);
 }
 
 #[test]
@@ -139,7 +113,8 @@ fn a_roadmap_recording_has_nodes_edges_and_the_graph() {
     assert_has(&map, "/roadmap/nodes", "Points3D");
     assert_has(&map, "/roadmap/edges", "LineStrips3D");
     assert_has(&map, "/graph/roadmap", "GraphNodes");
-    assert_has(&map, "/robot/base", "Cylinders3D");
+    assert_has(&map, "/4rbrps/visual_geometries/platform/visual_0", "Cylinders3D");
+    assert_has(&map, "/robot/brakes", "Cylinders3D");
     assert!(!map.contains_key("/roadmap/route"), "no route without a plan");
 }
 
@@ -298,19 +273,22 @@ fn an_execution_recording_has_planned_and_measured_lengths_brakes_mode_faults_an
     }
     assert_has(&map, "/execution/mode", "Scalars");
     assert_has(&map, "/execution/log", "TextLog");
-    assert_has(&map, "/robot/legs", "Capsules3D");
-    assert_has(&map, "/robot/platform", "Transform3D");
+    assert_has(&map, "/robot/brakes", "Cylinders3D");
+    assert_has(&map, "/transforms/platform_home", "Transform3D");
     // One row per controller state (200 Hz) for the series, the robot at about 25 Hz, on the `time` line.
     let series = rows(&engine, "time", "/execution/length/leg1/measured") as f64;
     assert!(series > 100.0 * duration && series < 260.0 * duration, "{series} rows in {duration} s");
-    let robot = rows(&engine, "time", "/robot/legs") as f64;
+    let robot = rows(&engine, "time", "/robot/brakes") as f64;
     assert!(robot > 10.0 * duration && robot < 40.0 * duration, "{robot} robot rows in {duration} s");
+    // The robot at the measured state: its joints close the loops in every frame too.
+    let frames = check_loops(&engine, &rbrps::model::RobotModel::builtin(), "time") as f64;
+    assert!(frames > 10.0 * duration, "{frames} frames in {duration} s");
     // Mode changes: SWITCHING, RUNNING, SWITCHING, RUNNING at least, and the closing line.
     assert!(rows(&engine, "time", "/execution/log") >= 5);
 }
 
 /// The base and platform anchors drawn in a recording (`robot/base/anchors`, `robot/platform/anchors`).
-fn drawn_anchors(engine: &QueryEngine<StorageEngine>, entity: &str) -> Vec<[f32; 3]> {
+fn drawn_anchors(engine: &Engine, entity: &str) -> Vec<[f32; 3]> {
     let component = rerun::Points3D::descriptor_positions().component;
     with_store(engine, |store| {
         store
@@ -364,7 +342,7 @@ fn a_recording_of_an_edited_urdf_draws_the_edited_robot() {
 }
 
 /// Every text of the `TextLog`s on `entity`, in store order.
-fn texts(engine: &QueryEngine<StorageEngine>, entity: &str) -> Vec<String> {
+fn texts(engine: &Engine, entity: &str) -> Vec<String> {
     let component = rerun::TextLog::descriptor_text().component;
     with_store(engine, |store| {
         store
@@ -420,6 +398,8 @@ fn a_fault_on_the_servo_card_shows_in_the_execution_recording() {
     assert!(log.iter().any(|t| t.starts_with("FAULT") && t.contains("servo card error")), "{log:?}");
     assert!(log.iter().any(|t| t == "mode FAULT"), "{log:?}");
     assert!(log.last().is_some_and(|t| t.starts_with("stopped after")), "{log:?}");
-    // On the card the pose is tracked by forward kinematics: the robot is drawn while it moves.
-    assert!(rows(&engine, "time", "/robot/legs") > 5);
+    // On the card the pose is tracked by forward kinematics: the robot is drawn while it moves, its loops
+    // closed.
+    assert!(rows(&engine, "time", "/robot/brakes") > 5);
+    assert!(check_loops(&engine, &rbrps::model::RobotModel::builtin(), "time") > 5);
 }

@@ -19,7 +19,7 @@ use rbrps::ipc::payload::fault;
 use rbrps::kinematics::{LockedPair, Pose};
 use rbrps::model::RobotModel;
 use rbrps::plan::{Plan, Step};
-use rbrps::viz::{LiveLog, Observation, execution_blueprint};
+use rbrps::viz::{LiveLog, Observation, UrdfScene, execution_blueprint};
 use serde::Serialize;
 use std::path::Path;
 use std::path::PathBuf;
@@ -80,9 +80,13 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &ExecuteArgs) -> CliResult {
     options.heartbeat_timeout = Duration::from_millis(args.heartbeat_ms.max(1));
     options.connect_timeout = Duration::from_millis(args.connect_ms);
     args.recording.check()?;
+    let scene = args.recording.scene(model)?;
     let mut exec = connect(options)?;
     check_at_start(exec.state(), &plan)?;
-    let mut live = Live::open(&args.recording, model, &plan)?;
+    let mut live = match scene {
+        Some(scene) => Live::open(&args.recording, model, scene, &plan)?,
+        None => None,
+    };
     let bar = progress_bar(&plan);
     let mut done = 0;
     let since = Instant::now();
@@ -252,9 +256,14 @@ struct Live {
 }
 
 impl Live {
-    fn open(args: &RecordArgs, model: &RobotModel, plan: &Plan) -> Result<Option<Self>, Failure> {
-        let Some(recorder) = args.open("rbrps execute", execution_blueprint())? else { return Ok(None) };
-        let log = LiveLog::start(&recorder.rec, model, Pose::from_array(plan.start.pose))
+    fn open(
+        args: &RecordArgs,
+        model: &RobotModel,
+        scene: UrdfScene,
+        plan: &Plan,
+    ) -> Result<Option<Self>, Failure> {
+        let Some(recorder) = args.open("rbrps execute", execution_blueprint(model))? else { return Ok(None) };
+        let log = LiveLog::start(&recorder.rec, model, scene, Pose::from_array(plan.start.pose))
             .map_err(|e| Failure::task(anyhow!("cannot start the recording: {e}")))?;
         Ok(Some(Self { recorder, log, failed: false }))
     }

@@ -13,7 +13,7 @@ use rbrps::plan::{Plan, Step};
 use rbrps::roadmap::{
     BuildOptions, QueryError, QueryOptions, Roadmap, RoadmapFileError, Route, from_json, query,
 };
-use rbrps::viz::{self, GridSpec};
+use rbrps::viz::{self, GridSpec, UrdfScene};
 use serde::Serialize;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
@@ -102,6 +102,8 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &PlanArgs) -> CliResult {
     let (from, to) = poses(model, args)?;
     let maneuver = args.maneuver.options()?;
     args.recording.check()?;
+    let record_args = default_recording(args);
+    let scene = record_args.scene(model)?;
     check_output("--out", &args.out)?;
     if args.roadmap.is_none() {
         check_samples(args.samples)?;
@@ -134,7 +136,10 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &PlanArgs) -> CliResult {
         .with_context(|| format!("cannot write the plan to {}", args.out.display()))
         .map_err(Failure::input)?;
     // Recorded after planning: the planner never waits on the viewer or the file.
-    let recording = record(model, &default_recording(args), &roadmap, &route, &plan)?;
+    let recording = match scene {
+        Some(scene) => record(model, &record_args, &scene, &roadmap, &route, &plan)?,
+        None => None,
+    };
     let json = PlanJson {
         found: true,
         cost: Some(plan.cost),
@@ -150,16 +155,17 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &PlanArgs) -> CliResult {
 fn record(
     model: &RobotModel,
     args: &RecordArgs,
+    scene: &UrdfScene,
     roadmap: &Roadmap,
     route: &Route,
     plan: &Plan,
 ) -> Result<Option<PathBuf>, Failure> {
-    let Some(recorder) = args.open("rbrps plan", viz::plan_blueprint())? else { return Ok(None) };
+    let Some(recorder) = args.open("rbrps plan", viz::plan_blueprint(model))? else { return Ok(None) };
     let rec = &recorder.rec;
     let trajectory = viz::simulate(model, plan).map_err(Failure::task)?;
-    viz::log_robot(rec, model).map_err(Failure::task)?;
+    viz::log_robot(rec, model, scene).map_err(Failure::task)?;
     viz::log_roadmap(rec, model, roadmap, Some(route)).map_err(Failure::task)?;
-    viz::log_plan(rec, model, &trajectory).map_err(Failure::task)?;
+    viz::log_plan(rec, model, scene, &trajectory).map_err(Failure::task)?;
     // The singularity landscape at the start's height and orientation, for every pair.
     let s = plan.start.pose;
     let h = model.home.translation;

@@ -6,7 +6,8 @@
 use super::Failure;
 use super::args::{check_output, parent};
 use anyhow::{Context, anyhow};
-use rbrps::viz::Layout;
+use rbrps::model::RobotModel;
+use rbrps::viz::{Layout, UrdfScene};
 use rerun::RecordingStream;
 use rerun::sink::{FileSink, GrpcSink, LogSink};
 use std::path::{Path, PathBuf};
@@ -45,6 +46,17 @@ impl RecordArgs {
                 .map_err(|e| Failure::input(anyhow!("--connect {url}: {e}")))?;
         }
         Ok(())
+    }
+
+    /// The robot's URDF ready to draw (its meshes read), when a recording is wanted: checked before any work,
+    /// so that a mesh that cannot be read is refused like a bad option.
+    pub fn scene(&self, model: &RobotModel) -> Result<Option<UrdfScene>, Failure> {
+        if !self.wanted() {
+            return Ok(None);
+        }
+        let scene = UrdfScene::new(model)
+            .map_err(|e| Failure::input(anyhow!("cannot draw the robot for the recording: {e}")))?;
+        Ok(Some(scene))
     }
 
     /// Opens the stream with `layout` as its active blueprint; `None` when no recording was asked for.

@@ -9,6 +9,7 @@ use anyhow::{Context, anyhow};
 use indicatif::{ProgressBar, ProgressStyle};
 use rbrps::model::RobotModel;
 use rbrps::roadmap::{BuildOptions, Neighbours, Roadmap, Stats, build, to_json};
+use rbrps::viz::UrdfScene;
 use serde::Serialize;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
@@ -122,12 +123,17 @@ struct BuildJson {
 }
 
 /// Logs the roadmap and its samples (after the build: it never waits on the viewer).
-fn record(model: &RobotModel, args: &RecordArgs, roadmap: &Roadmap) -> Result<Option<PathBuf>, Failure> {
-    let Some(recorder) = args.open("rbrps roadmap", rbrps::viz::roadmap_blueprint())? else {
+fn record(
+    model: &RobotModel,
+    args: &RecordArgs,
+    scene: &UrdfScene,
+    roadmap: &Roadmap,
+) -> Result<Option<PathBuf>, Failure> {
+    let Some(recorder) = args.open("rbrps roadmap", rbrps::viz::roadmap_blueprint(model))? else {
         return Ok(None);
     };
-    rbrps::viz::log_robot(&recorder.rec, model).map_err(Failure::task)?;
-    rbrps::viz::log_pose(&recorder.rec, model, &model.home).map_err(Failure::task)?;
+    rbrps::viz::log_robot(&recorder.rec, model, scene).map_err(Failure::task)?;
+    rbrps::viz::log_pose(&recorder.rec, model, scene, &model.home).map_err(Failure::task)?;
     rbrps::viz::log_roadmap(&recorder.rec, model, roadmap, None).map_err(Failure::task)?;
     recorder.finish()
 }
@@ -136,6 +142,7 @@ pub fn run(cli: &Cli, model: &RobotModel, cmd: &RoadmapCmd) -> CliResult {
     let RoadmapCmd::Build(args) = cmd;
     let opts = args.options(model)?;
     args.recording.check()?;
+    let scene = args.recording.scene(model)?;
     if let Some(out) = &args.out {
         check_output("--out", out)?;
     }
@@ -145,7 +152,10 @@ pub fn run(cli: &Cli, model: &RobotModel, cmd: &RoadmapCmd) -> CliResult {
     if let Some(out) = &args.out {
         save(&roadmap, out)?;
     }
-    let recording = record(model, &args.recording, &roadmap)?;
+    let recording = match &scene {
+        Some(scene) => record(model, &args.recording, scene, &roadmap)?,
+        None => None,
+    };
     let json = BuildJson {
         stats: roadmap.stats,
         nodes: roadmap.nodes.len(),

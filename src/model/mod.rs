@@ -1,8 +1,9 @@
 //! The robot model: the geometry and limits of the 4-RbRPS robot, in the frames of SPEC §1.
 //!
 //! `RobotModel` is rbrps's own type. It knows nothing of URDF beyond the names of the joints it came
-//! from (kept so that recordings can animate the URDF); [`urdf`] is the conversion layer that builds it from a
-//! URDF file, and [`RobotModel::builtin`] gives the robot in `urdf/4rbrps.urdf`, embedded in the binary.
+//! from and the file's text (kept, unread, so that recordings can draw the URDF's `<visual>` elements and
+//! animate its joints); [`urdf`] is the conversion layer that builds it from a URDF file, and
+//! [`RobotModel::builtin`] gives the robot in `urdf/4rbrps.urdf`, embedded in the binary.
 //! Kinematics, maneuvers and the planner only ever see a `RobotModel`.
 
 mod error;
@@ -13,6 +14,8 @@ pub use error::{ModelError, ModelErrorKind};
 use crate::kinematics::Pose;
 use nalgebra::Vector3;
 use sha2::{Digest, Sha256};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// The URDF of the default robot, as shipped in `urdf/4rbrps.urdf`.
 pub const BUILTIN_URDF: &str = include_str!("../../urdf/4rbrps.urdf");
@@ -86,6 +89,21 @@ impl Leg {
     }
 }
 
+/// The URDF a model was read from: its text and the directory that relative mesh paths in its `<visual>`
+/// elements are resolved against (`None` for text that came from no file, such as the built-in robot).
+/// Only the recordings read it; cloning a model shares the text.
+#[derive(Clone, PartialEq)]
+pub struct UrdfSource {
+    pub text: Arc<str>,
+    pub dir: Option<PathBuf>,
+}
+
+impl std::fmt::Debug for UrdfSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("UrdfSource").field("bytes", &self.text.len()).field("dir", &self.dir).finish()
+    }
+}
+
 /// The robot: four legs, the home pose and the discs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobotModel {
@@ -101,6 +119,10 @@ pub struct RobotModel {
     /// Name of the platform link and of the joint that places it at home (for recordings).
     pub platform_link: String,
     pub base_link: String,
+    /// The floating joint that places the platform on the base (its origin is `home`).
+    pub platform_joint: String,
+    /// The URDF this model came from (for recordings).
+    pub urdf: UrdfSource,
 }
 
 impl RobotModel {
@@ -116,7 +138,9 @@ impl RobotModel {
         let name = path.display().to_string();
         let text = std::fs::read_to_string(path)
             .map_err(|e| ModelError { source_name: name.clone(), kind: ModelErrorKind::Io(e.to_string()) })?;
-        Self::from_urdf_str(&text, &name)
+        let dir = path.parent().map(|d| if d.as_os_str().is_empty() { Path::new(".") } else { d });
+        urdf::model_from_urdf(&text, dir.map(Path::to_path_buf))
+            .map_err(|kind| ModelError { source_name: name, kind })
     }
 
     /// The model in the URDF file `path`, or the built-in one when there is none (what `--urdf` does).
@@ -124,9 +148,12 @@ impl RobotModel {
         path.map_or_else(|| Ok(Self::builtin()), Self::from_urdf_file)
     }
 
-    /// Loads a model from URDF text; `source_name` names it in errors.
+    /// Loads a model from URDF text; `source_name` names it in errors. Its `<visual>` meshes, if any, must
+    /// have absolute paths (there is no file to resolve relative ones against): use
+    /// [`RobotModel::from_urdf_file`] for a URDF beside its meshes.
     pub fn from_urdf_str(text: &str, source_name: &str) -> Result<Self, ModelError> {
-        urdf::model_from_urdf(text).map_err(|kind| ModelError { source_name: source_name.to_string(), kind })
+        urdf::model_from_urdf(text, None)
+            .map_err(|kind| ModelError { source_name: source_name.to_string(), kind })
     }
 
     /// A length scale of the robot (the platform radius), used to weigh rotations against translations.

@@ -7,7 +7,7 @@
 //! joint holds the home pose. Other URDF tools ignore that element. The conventions checked here are
 //! listed in the README ("URDF conventions"); every deviation is a [`ModelErrorKind`] naming the joint.
 
-use super::{LEGS, Leg, LegJoints, ModelErrorKind, RobotModel};
+use super::{LEGS, Leg, LegJoints, ModelErrorKind, RobotModel, UrdfSource};
 use crate::kinematics::{Pose, inverse_position};
 use nalgebra::Vector3;
 use urdf_rs::{Geometry, Joint, JointType, Robot};
@@ -35,12 +35,14 @@ pub struct Extension {
     pub legs: Vec<LegExtension>,
 }
 
-/// Parses the URDF text and its `<rbrps>` element, then converts.
-pub fn model_from_urdf(text: &str) -> Result<RobotModel, ModelErrorKind> {
+/// Parses the URDF text and its `<rbrps>` element, then converts; `dir` is where the file lies (relative
+/// mesh paths are resolved against it by the recordings).
+pub fn model_from_urdf(text: &str, dir: Option<std::path::PathBuf>) -> Result<RobotModel, ModelErrorKind> {
     let robot =
         urdf_rs::read_from_string(text).map_err(|e| ModelErrorKind::Urdf(one_line(&e.to_string())))?;
     let ext = Extension::parse(text)?;
-    let model = RobotModel::try_from((&robot, &ext))?;
+    let source = UrdfSource { text: text.into(), dir };
+    let model = RobotModel::try_from((&robot, &ext, source))?;
     check_home_closes(&model)?;
     Ok(model)
 }
@@ -105,10 +107,10 @@ impl Extension {
     }
 }
 
-impl TryFrom<(&Robot, &Extension)> for RobotModel {
+impl TryFrom<(&Robot, &Extension, UrdfSource)> for RobotModel {
     type Error = ModelErrorKind;
 
-    fn try_from((robot, ext): (&Robot, &Extension)) -> Result<Self, Self::Error> {
+    fn try_from((robot, ext, urdf): (&Robot, &Extension, UrdfSource)) -> Result<Self, Self::Error> {
         let base = root_link(robot)?;
         let home_joint = find_joint(robot, &ext.home, "the home pose of the platform")?;
         find_link(robot, &ext.platform, "the platform")?;
@@ -131,6 +133,8 @@ impl TryFrom<(&Robot, &Extension)> for RobotModel {
             platform_radius,
             platform_link: ext.platform.clone(),
             base_link: base,
+            platform_joint: ext.home.clone(),
+            urdf,
         })
     }
 }

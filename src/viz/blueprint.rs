@@ -1,7 +1,13 @@
 //! The default layouts sent with every recording.
+//!
+//! The roadmap is shown twice, in tabs: "route" (the route and the nodes it passes drawn over the roadmap's
+//! nodes and, in 3-D, its cheapest connections, faint: [`super::roadmap::BACKBONE_FRACTION`]) and "whole
+//! roadmap" (every connection, faded by cost), both in 3-D and as a graph: a paper-scale roadmap of ~1,600
+//! nodes and ~6,000 connections is a hairball otherwise.
 
 use super::{APP_ID, VizError};
 use crate::kinematics::LockedPair;
+use crate::model::RobotModel;
 use rerun::blueprint::components::PanelState;
 use rerun::blueprint::{
     Blueprint, BlueprintActivation, BlueprintPanel, ContainerLike, GraphView, Grid, Horizontal,
@@ -12,8 +18,17 @@ use rerun::external::re_sdk_types::blueprint::archetypes::EyeControls3D;
 use rerun::log::LogMsg;
 use rerun::{RecordingStream, RecordingStreamBuilder, StoreKind};
 
-fn robot_view(name: &str) -> Spatial3DView {
-    Spatial3DView::new(name).with_origin("/").with_contents(["/robot/**", "/plan/**", "- /plan/log"])
+/// The robot as its URDF's visuals draw it (the collision geometry is in the recording, hidden here), the
+/// overlays and the plan's markers.
+fn robot_view(model: &RobotModel, name: &str) -> Spatial3DView {
+    let visuals =
+        format!("{}/visual_geometries/**", rerun::EntityPath::from_single_string(model.name.as_str()));
+    Spatial3DView::new(name).with_origin("/").with_contents([
+        visuals.as_str(),
+        "/robot/**",
+        "/plan/**",
+        "- /plan/log",
+    ])
 }
 
 /// Side panels collapsed: the views get the window; the user opens the panels when needed.
@@ -24,28 +39,70 @@ fn tidy(blueprint: Blueprint) -> Blueprint {
 }
 
 /// The roadmap and the platform's path without the robot: the camera frames the few centimetres they span.
-fn close_up(name: &str) -> Spatial3DView {
-    Spatial3DView::new(name).with_origin("/").with_contents(["/roadmap/**", "/plan/**", "- /plan/log"])
+/// `whole`: every connection; otherwise only the cheapest ones, so that the route reads.
+fn close_up(name: &str, whole: bool) -> Spatial3DView {
+    let edges = if whole { "/roadmap/edges" } else { "/roadmap/backbone" };
+    Spatial3DView::new(name).with_origin("/").with_contents([
+        "/roadmap/nodes",
+        edges,
+        "/roadmap/route/**",
+        "/plan/**",
+        "- /plan/log",
+    ])
+}
+
+/// The roadmap as a graph; `whole`: every connection, otherwise only the cheapest ones under the route.
+fn graph(name: &str, whole: bool) -> GraphView {
+    let roadmap = if whole { "/graph/roadmap" } else { "/graph/nodes" };
+    GraphView::new(name).with_origin("/graph").with_contents([roadmap, "/graph/route"])
+}
+
+/// The two roadmap tabs of the 3-D close-up (and `more` after them).
+/// Both look down on the roadmap from above `model`'s home (it spans centimetres in x, y and millimetres in
+/// z, so a side view shows a smear): the eyes go with their paths.
+fn roadmap_tabs(
+    model: &RobotModel,
+    route: &str,
+    whole: &str,
+    more: Vec<ContainerLike>,
+) -> (Tabs, Vec<(String, EyeControls3D)>) {
+    let (route, route_path) = placed(close_up(route, false));
+    let (whole, whole_path) = placed(close_up(whole, true));
+    let h = model.home.translation.cast::<f32>();
+    let above = eye([h.x, h.y - CLOSE_UP_EYE[0], h.z + CLOSE_UP_EYE[1]], [h.x, h.y, h.z]);
+    let mut tabs = vec![route, whole];
+    tabs.extend(more);
+    (Tabs::new(tabs), vec![(route_path, above.clone()), (whole_path, above)])
+}
+
+/// The two roadmap tabs of the graph.
+fn graph_tabs(route: &str, whole: &str) -> Tabs {
+    Tabs::new([graph(route, false).into(), graph(whole, true).into()])
 }
 
 /// The robot's camera: from the front-right, above the platform.
 const ROBOT_EYE: ([f32; 3], [f32; 3]) = ([0.42, -0.36, 0.44], [0.0, 0.0, 0.14]);
+/// The roadmap close-up's camera: this far behind (−y) and above home (m), looking at it.
+const CLOSE_UP_EYE: [f32; 2] = [0.035, 0.11];
 
 /// A plan: the robot with the roadmap, the graph, the maneuver log, and the time series.
-pub fn plan_blueprint() -> Layout {
-    let (robot, robot_path) = placed(robot_view("robot and plan (legs red while locked)"));
+pub fn plan_blueprint(model: &RobotModel) -> Layout {
+    let (robot, robot_path) = placed(robot_view(model, "robot and plan (brakes red while locked)"));
+    let (tabs, mut eyes) = roadmap_tabs(
+        model,
+        "route: red over the cheapest connections (faint); platform path black, via poses yellow",
+        "whole roadmap: every connection, faded by cost",
+        vec![heatmap_grid(&LockedPair::ALL).into()],
+    );
+    eyes.push((robot_path, eye(ROBOT_EYE.0, ROBOT_EYE.1)));
     let left = Vertical::new([
+        Horizontal::new([robot, tabs.into()]).into(),
         Horizontal::new([
-            robot,
-            Tabs::new([
-                close_up("close-up: roadmap, route (red), platform path (black), via poses (yellow)").into(),
-                heatmap_grid(&LockedPair::ALL).into(),
-            ])
+            graph_tabs(
+                "route graph (x, y of the platform; route in red over the nodes)",
+                "whole roadmap graph",
+            )
             .into(),
-        ])
-        .into(),
-        Horizontal::new([
-            GraphView::new("roadmap graph (x, y of the platform; route in red)").with_origin("/graph").into(),
             TextLogView::new("maneuvers").with_origin("/plan/log").into(),
         ])
         .with_column_shares([2.0, 3.0])
@@ -63,13 +120,14 @@ pub fn plan_blueprint() -> Layout {
     let blueprint =
         tidy(Blueprint::new(Horizontal::new([left.into(), right.into()]).with_column_shares([3.0, 2.0])))
             .with_time_panel(TimePanel::new().with_timeline(super::TIME).with_state(PanelState::Collapsed));
-    Layout { blueprint, eyes: vec![(robot_path, eye(ROBOT_EYE.0, ROBOT_EYE.1))] }
+    Layout { blueprint, eyes }
 }
 
 /// A plan running on a rig: the robot at the measured state, planned vs measured lengths, brakes, mode and
 /// the event log.
-pub fn execution_blueprint() -> Layout {
-    let (robot, robot_path) = placed(robot_view("the rig at its measured state (legs red while locked)"));
+pub fn execution_blueprint(model: &RobotModel) -> Layout {
+    let (robot, robot_path) =
+        placed(robot_view(model, "the rig at its measured state (brakes red while locked)"));
     let series =
         |name: &str, origin: &str| -> ContainerLike { TimeSeriesView::new(name).with_origin(origin).into() };
     let left = Vertical::new([
@@ -89,17 +147,23 @@ pub fn execution_blueprint() -> Layout {
     Layout { blueprint, eyes: vec![(robot_path, eye(ROBOT_EYE.0, ROBOT_EYE.1))] }
 }
 
-/// A roadmap: the 3-D view and the graph.
-pub fn roadmap_blueprint() -> Layout {
-    let (robot, robot_path) = placed(robot_view("robot at home"));
+/// A roadmap: the 3-D view and the graph, each with the cheapest connections and the whole roadmap in tabs.
+pub fn roadmap_blueprint(model: &RobotModel) -> Layout {
+    let (robot, robot_path) = placed(robot_view(model, "robot at home"));
+    let (tabs, mut eyes) = roadmap_tabs(
+        model,
+        "cheapest connections: nodes by worst singularity margin",
+        "whole roadmap: every connection through its via pose, faded by cost",
+        Vec::new(),
+    );
+    eyes.push((robot_path, eye(ROBOT_EYE.0, ROBOT_EYE.1)));
     let blueprint = tidy(Blueprint::new(Horizontal::new([
         robot,
-        close_up("roadmap: nodes by worst singularity margin, connections through their via poses by cost")
-            .into(),
-        GraphView::new("roadmap graph (x, y of the platform)").with_origin("/graph").into(),
+        tabs.into(),
+        graph_tabs("roadmap nodes (x, y of the platform)", "whole roadmap graph").into(),
     ])))
     .with_time_panel(TimePanel::new().with_state(PanelState::Collapsed));
-    Layout { blueprint, eyes: vec![(robot_path, eye(ROBOT_EYE.0, ROBOT_EYE.1))] }
+    Layout { blueprint, eyes }
 }
 
 /// Singularity heatmaps: one 2-D view per locked pair, and the description; the time panel only for a sweep.

@@ -15,7 +15,6 @@ const fn rgb(r: u8, g: u8, b: u8) -> Color {
 pub const LOCKED: Color = rgb(230, 70, 40);
 /// A released leg.
 pub const RELEASED: Color = rgb(90, 160, 230);
-pub const BASE: Color = rgba(120, 120, 130, 140);
 pub const PLATFORM: Color = rgba(200, 170, 60, 170);
 pub const ANCHOR: Color = rgb(40, 40, 40);
 pub const START: Color = rgb(40, 200, 80);
@@ -23,6 +22,8 @@ pub const GOAL: Color = rgb(220, 40, 200);
 pub const VIA: Color = rgb(255, 200, 0);
 pub const ROUTE: Color = rgb(255, 60, 60);
 pub const PATH: Color = rgb(30, 30, 30);
+/// Connections under the route (with a low alpha).
+pub const FAINT: Color = rgb(200, 200, 200);
 /// One colour per leg, for the time series.
 pub const LEGS: [Color; 4] = [rgb(31, 119, 180), rgb(255, 127, 14), rgb(44, 160, 44), rgb(148, 103, 189)];
 

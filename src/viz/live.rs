@@ -8,13 +8,14 @@
 //! card) the pose is tracked by forward kinematics of the locked pair from the previous one, as the
 //! simulator does. The robot is drawn at most [`ROBOT_RATE_HZ`] times a second; the series at every call.
 //!
-//! Entity paths: `execution/length/leg{k}/{planned,measured}`, `execution/brake/leg{k}` (leg k's band: k−1 locked, k−0.2 released),
-//! `execution/mode` (the mode code), `execution/log`, and the robot's `robot/*` (shared with plan recordings).
+//! Entity paths: `execution/length/leg{k}/{planned,measured}`, `execution/brake/leg{k}` (leg k's band: k−1
+//! locked, k−0.2 released), `execution/mode` (the mode code), `execution/log`, and the robot's (shared with
+//! plan recordings: the URDF, `transforms/<joint>` at the measured state, `robot/*`).
 
 use super::robot::log_sample;
 use super::series::style;
 use super::trajectory::{Sample, sample_at};
-use super::{TIME, VizError, colors};
+use super::{TIME, UrdfScene, VizError, colors};
 use crate::kinematics::{Closure, LockedPair, NewtonOptions, Pose, leg_states};
 use crate::model::{LEGS, RobotModel};
 use rerun::{RecordingStream, Scalars, TextLog, TextLogLevel};
@@ -55,6 +56,7 @@ struct LegPaths {
 #[derive(Debug, Clone)]
 pub struct LiveLog {
     model: RobotModel,
+    scene: UrdfScene,
     paths: [LegPaths; LEGS],
     pose: Pose,
     mode: Option<u32>,
@@ -63,10 +65,15 @@ pub struct LiveLog {
 }
 
 impl LiveLog {
-    /// Logs the static parts (the robot's base and platform, the series' styles) and starts at `start`, the
-    /// plan's start pose.
-    pub fn start(rec: &RecordingStream, model: &RobotModel, start: Pose) -> Result<Self, VizError> {
-        super::log_robot(rec, model)?;
+    /// Logs the static parts (the robot's URDF as `scene` has it, the overlays, the series' styles) and starts
+    /// at `start`, the plan's start pose.
+    pub fn start(
+        rec: &RecordingStream,
+        model: &RobotModel,
+        scene: UrdfScene,
+        start: Pose,
+    ) -> Result<Self, VizError> {
+        super::log_robot(rec, model, &scene)?;
         let paths: [LegPaths; LEGS] = std::array::from_fn(|k| LegPaths {
             planned: format!("execution/length/leg{}/planned", k + 1),
             measured: format!("execution/length/leg{}/measured", k + 1),
@@ -85,7 +92,7 @@ impl LiveLog {
             colors::ROUTE,
             2.0,
         )?;
-        Ok(Self { model: model.clone(), paths, pose: start, mode: None, faults: 0, robot_at: None })
+        Ok(Self { model: model.clone(), scene, paths, pose: start, mode: None, faults: 0, robot_at: None })
     }
 
     /// Logs one observation.
@@ -104,7 +111,7 @@ impl LiveLog {
         if self.robot_at.is_none_or(|t| obs.t_s - t >= 1.0 / ROBOT_RATE_HZ) {
             self.robot_at = Some(obs.t_s);
             let sample: Sample = sample_at(&self.model, obs.t_s, &self.pose, obs.pair);
-            log_sample(rec, &self.model, &sample)?;
+            log_sample(rec, &self.model, &self.scene, &sample)?;
         }
         Ok(())
     }

@@ -1,15 +1,35 @@
-//! The roadmap in 3-D at the platform positions (nodes coloured by their worst singularity margin over the
-//! six locked pairs, each connection drawn through its via pose and coloured by maneuver cost, the chosen
-//! route highlighted) and the same roadmap as a graph (x, y of the platform, `GRAPH_SCALE` units per mm).
+//! The roadmap in 3-D at the platform positions and as a graph (x, y of the platform, `GRAPH_SCALE` units per
+//! mm), made to read at paper scale (~1,600 nodes, ~6,000 connections):
+//!
+//! - `roadmap/nodes`: every node, coloured by its worst singularity margin over the six locked pairs (samples
+//!   larger than intermediate configurations);
+//! - `roadmap/edges`: every connection through its via pose, coloured by its cost's rank (cheapest bright) and
+//!   faded and thinned with it; `roadmap/backbone`: only the cheapest [`BACKBONE_FRACTION`], faint grey;
+//! - `roadmap/route` (thick, red) and `roadmap/route/nodes` (the nodes it passes, labelled with their number),
+//!   logged last so they draw on top;
+//! - `graph/roadmap` (every node and connection), `graph/nodes` (every node, faded, no connections),
+//!   `graph/route` (the route's nodes, labelled, with arrows from start to goal). Rerun's graph view cannot
+//!   colour, fade or thin single edges, and at paper scale even the cheapest twentieth of them is a web
+//!   (cheap maneuvers join nodes far apart in x, y), so its "route" tab shows the route over the nodes alone.
+//!
+//! The blueprint shows the route over the backbone (3-D) or the nodes (graph) in one tab and the whole
+//! roadmap in another.
 
 use super::{VizError, colors};
 use crate::kinematics::Pose;
 use crate::model::RobotModel;
 use crate::roadmap::{NodeKind, Roadmap, Route, worst_margin};
-use rerun::{GraphEdges, GraphNodes, LineStrips3D, Points3D, RecordingStream};
+use rerun::{Color, GraphEdges, GraphNodes, LineStrips3D, Points3D, RecordingStream};
 
 /// Graph-view units per millimetre of platform position.
 pub const GRAPH_SCALE: f64 = 10.0;
+/// The share of connections, cheapest first, that the 3-D "route" tab shows (faint, under the route).
+pub const BACKBONE_FRACTION: f64 = 0.1;
+// 3-D sizes in UI points (negative radii): the roadmap spans a few centimetres and must read at any zoom.
+/// Node radii: samples, intermediate configurations, the route's nodes.
+const NODE: [f32; 3] = [-2.5, -1.5, -4.0];
+/// Connection radii: the cheapest and the costliest (faded between), the backbone, the route.
+const EDGE: [f32; 4] = [-1.2, -0.4, -0.6, -3.0];
 
 fn p3(p: &Pose) -> [f32; 3] {
     let t = p.translation;
@@ -28,6 +48,19 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)))
 }
 
+/// Each edge's cost rank in [0, 1] (0 = the cheapest): ranks, not costs, so that a few very costly
+/// connections do not squash the others into one colour.
+fn cost_ranks(roadmap: &Roadmap) -> Vec<f64> {
+    let mut order: Vec<usize> = (0..roadmap.edges.len()).collect();
+    order.sort_by(|&a, &b| roadmap.edges[a].cost.total_cmp(&roadmap.edges[b].cost));
+    let last = order.len().saturating_sub(1).max(1) as f64;
+    let mut rank = vec![0.0; order.len()];
+    for (r, &e) in order.iter().enumerate() {
+        rank[e] = r as f64 / last;
+    }
+    rank
+}
+
 /// Logs `roadmap` (and `route`, when a plan went through it), all static.
 pub fn log_roadmap(
     rec: &RecordingStream,
@@ -37,55 +70,74 @@ pub fn log_roadmap(
 ) -> Result<(), VizError> {
     let margins: Vec<f64> = roadmap.nodes.iter().map(|n| worst_margin(model, &n.pose)).collect();
     let (mlo, mhi) = range(margins.iter().copied());
-    let node_colors: Vec<_> = margins.iter().map(|m| colors::scaled(*m, mlo, mhi)).collect();
+    let node_colors: Vec<Color> = margins.iter().map(|m| colors::scaled(*m, mlo, mhi)).collect();
     let radii: Vec<f32> =
-        roadmap.nodes.iter().map(|n| if n.kind == NodeKind::Sample { 0.0012 } else { 0.0008 }).collect();
+        roadmap.nodes.iter().map(|n| if n.kind == NodeKind::Sample { NODE[0] } else { NODE[1] }).collect();
     rec.log_static(
         "roadmap/nodes",
         &Points3D::new(roadmap.nodes.iter().map(|n| p3(&n.pose)))
             .with_colors(node_colors.clone())
             .with_radii(radii),
     )?;
-    let (clo, chi) = range(roadmap.edges.iter().map(|e| e.cost));
+    let rank = cost_ranks(roadmap);
+    let strip =
+        |e: &crate::roadmap::Edge| [p3(&roadmap.nodes[e.a].pose), p3(&e.via), p3(&roadmap.nodes[e.b].pose)];
+    // Cheap connections bright, opaque and wide; costly ones dark, faint and thin.
     rec.log_static(
         "roadmap/edges",
-        &LineStrips3D::new(
-            roadmap
-                .edges
-                .iter()
-                .map(|e| [p3(&roadmap.nodes[e.a].pose), p3(&e.via), p3(&roadmap.nodes[e.b].pose)]),
-        )
-        .with_colors(roadmap.edges.iter().map(|e| colors::with_alpha(colors::scaled(e.cost, clo, chi), 90)))
-        .with_radii([0.00015]),
+        &LineStrips3D::new(roadmap.edges.iter().map(strip))
+            .with_colors(
+                rank.iter().map(|r| colors::with_alpha(colors::ramp(1.0 - r), (170.0 - 140.0 * r) as u8)),
+            )
+            .with_radii(rank.iter().map(|r| EDGE[0] + (EDGE[1] - EDGE[0]) * *r as f32)),
     )?;
-    let ids: Vec<String> = (0..roadmap.nodes.len()).map(|i| format!("n{i}")).collect();
+    let backbone: Vec<usize> = (0..roadmap.edges.len()).filter(|&e| rank[e] <= BACKBONE_FRACTION).collect();
     rec.log_static(
-        "graph/roadmap",
-        &GraphNodes::new(ids.clone())
-            .with_positions(roadmap.nodes.iter().map(|n| p2(&n.pose)))
-            .with_colors(node_colors)
-            .with_labels((0..roadmap.nodes.len()).map(|i| i.to_string()))
-            .with_show_labels(false)
-            .with_radii([5.0]),
+        "roadmap/backbone",
+        &LineStrips3D::new(backbone.iter().map(|&e| strip(&roadmap.edges[e])))
+            .with_colors(
+                backbone
+                    .iter()
+                    .map(|&e| colors::with_alpha(colors::FAINT, (70.0 - 200.0 * rank[e]).max(20.0) as u8)),
+            )
+            .with_radii([EDGE[2]]),
     )?;
-    rec.log_static(
-        "graph/roadmap",
-        &GraphEdges::new(roadmap.edges.iter().map(|e| (ids[e.a].clone(), ids[e.b].clone())))
-            .with_undirected_edges(),
-    )?;
+    log_graph(rec, roadmap, &node_colors)?;
     if let Some(route) = route {
         log_route(rec, roadmap, route)?;
     }
     Ok(())
 }
 
-/// The route in 3-D (through its via poses) and on the graph (its own nodes, drawn over the roadmap's).
+/// The roadmap as a graph: whole, and its nodes alone (faded, under the route).
+fn log_graph(rec: &RecordingStream, roadmap: &Roadmap, node_colors: &[Color]) -> Result<(), VizError> {
+    let ids: Vec<String> = (0..roadmap.nodes.len()).map(|i| format!("n{i}")).collect();
+    let nodes = |radius: f32, alpha: Option<u8>| {
+        GraphNodes::new(ids.clone())
+            .with_positions(roadmap.nodes.iter().map(|n| p2(&n.pose)))
+            .with_colors(node_colors.iter().map(|c| alpha.map_or(*c, |a| colors::with_alpha(*c, a))))
+            .with_labels((0..roadmap.nodes.len()).map(|i| i.to_string()))
+            .with_show_labels(false)
+            .with_radii([radius])
+    };
+    let edge = |e: &crate::roadmap::Edge| (ids[e.a].clone(), ids[e.b].clone());
+    rec.log_static("graph/roadmap", &nodes(5.0, None))?;
+    rec.log_static(
+        "graph/roadmap",
+        &GraphEdges::new(roadmap.edges.iter().map(edge)).with_undirected_edges(),
+    )?;
+    rec.log_static("graph/nodes", &nodes(3.0, Some(110)))?;
+    Ok(())
+}
+
+/// The route in 3-D (through its via poses, and the nodes it passes) and on the graph (its own nodes, drawn
+/// over the roadmap's).
 fn log_route(rec: &RecordingStream, roadmap: &Roadmap, route: &Route) -> Result<(), VizError> {
     rec.log_static(
         "roadmap/route",
         &LineStrips3D::new(route.legs.iter().map(|l| [p3(&l.from), p3(&l.via), p3(&l.to)]))
             .with_colors([colors::ROUTE])
-            .with_radii([0.0006]),
+            .with_radii([EDGE[3]]),
     )?;
     let name = |p: &Pose, fallback: &str| {
         roadmap.nodes.iter().position(|n| n.pose == *p).map_or(fallback.to_string(), |i| format!("n{i}"))
@@ -107,6 +159,13 @@ fn log_route(rec: &RecordingStream, roadmap: &Roadmap, route: &Route) -> Result<
             _ => id.trim_start_matches('n').to_string(),
         })
         .collect();
+    rec.log_static(
+        "roadmap/route/nodes",
+        &Points3D::new(poses.iter().map(p3))
+            .with_colors([colors::ROUTE])
+            .with_radii([NODE[2]])
+            .with_labels(labels.clone()),
+    )?;
     rec.log_static(
         "graph/route",
         &GraphNodes::new(ids.clone())

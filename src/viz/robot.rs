@@ -1,227 +1,131 @@
-//! The robot drawn from its model (base disc, platform disc and outline, anchors) and animated along a
-//! played-back plan: the platform pose as a `Transform3D`, the legs as capsules coloured by brake state, the
-//! start, goal and via poses, the platform's path, the time series and the maneuver log.
+//! The robot in a recording: its URDF drawn as Rerun's importer does ([`super::urdf`]), its joints moved by the
+//! kinematics ([`super::joints`]), and rbrps's overlays on top — the base anchors `A_i` and the platform anchors
+//! `b_i` (labelled), the platform's outline through the `b_i`, and one brake marker per leg at its lock joint,
+//! **red while the brake holds** (labelled `legN locked`), blue while released.
+//!
+//! Overlay entities: `robot/base/anchors` (world frame), `robot/platform/{anchors,outline}` (in the platform
+//! link's frame, so they ride with it), `robot/brakes` (`Cylinders3D` at the `A_i`; colours and labels
+//! animated).
 
-use super::series::log_series;
-use super::trajectory::{Sample, Trajectory};
-use super::{STEP, TIME, VizError, colors};
-use crate::kinematics::{Pose, leg_states};
+use super::joints::{Index, log_joints};
+use super::trajectory::Sample;
+use super::urdf::{UrdfScene, v3};
+use super::{VizError, colors};
+use crate::kinematics::Pose;
 use crate::model::{LEGS, RobotModel};
-use nalgebra::{UnitQuaternion, Vector3};
 use rerun::{
-    Capsules3D, Cylinders3D, FillMode, LineStrips3D, Points3D, Quaternion, RecordingStream, TextLog,
-    TimeColumn, Transform3D, ViewCoordinates,
+    CoordinateFrame, Cylinders3D, FillMode, LineStrips3D, Points3D, RecordingStream, ViewCoordinates,
 };
 
-/// Thickness of the drawn base and platform discs (m).
-const DISC: f32 = 0.006;
+/// The brake marker: a puck around the lock axis at `A_i` (radius, height; m).
+const BRAKE: (f32, f32) = (0.016, 0.012);
 
-fn v3(v: &Vector3<f64>) -> [f32; 3] {
-    [v.x as f32, v.y as f32, v.z as f32]
-}
-
-fn quaternion(q: &UnitQuaternion<f64>) -> Quaternion {
-    Quaternion::from_xyzw([q.i as f32, q.j as f32, q.k as f32, q.w as f32])
-}
-
-/// The robot's static parts, from `model` (so an edited URDF shows as edited).
-pub fn log_robot(rec: &RecordingStream, model: &RobotModel) -> Result<(), VizError> {
+/// The robot's static parts: the URDF's links (as `scene` has them, so an edited URDF shows as edited) and the
+/// anchors, outline and brake markers of `model`.
+pub fn log_robot(rec: &RecordingStream, model: &RobotModel, scene: &UrdfScene) -> Result<(), VizError> {
     rec.log_static("/", &ViewCoordinates::RIGHT_HAND_Z_UP())?;
-    let base_z = model.legs.iter().map(|l| l.base_anchor.z).fold(f64::INFINITY, f64::min) as f32;
-    rec.log_static(
-        "robot/base",
-        &Cylinders3D::from_lengths_and_radii([DISC], [model.base_radius as f32])
-            .with_centers([[0.0, 0.0, base_z - DISC / 2.0]])
-            .with_colors([colors::BASE])
-            .with_fill_mode(FillMode::Solid),
-    )?;
+    scene.log_static(rec)?;
     let labels = |p: &'static str| (1..=LEGS).map(move |k| format!("{p}{k}"));
     rec.log_static(
         "robot/base/anchors",
         &Points3D::new(model.legs.iter().map(|l| v3(&l.base_anchor)))
-            .with_radii([0.006])
+            .with_radii([0.004])
             .with_colors([colors::ANCHOR])
             .with_labels(labels("A")),
     )?;
-    rec.log_static(
-        "robot/platform/disc",
-        &Cylinders3D::from_lengths_and_radii([DISC], [model.platform_radius as f32])
-            .with_centers([[0.0, 0.0, -DISC / 2.0 - 0.002]])
-            .with_colors([colors::PLATFORM])
-            .with_fill_mode(FillMode::Solid),
-    )?;
+    let platform = CoordinateFrame::new(model.platform_link.as_str());
     let b: Vec<[f32; 3]> = model.legs.iter().map(|l| v3(&l.platform_anchor)).collect();
     rec.log_static(
         "robot/platform/anchors",
-        &Points3D::new(b.clone()).with_radii([0.006]).with_colors([colors::ANCHOR]).with_labels(labels("b")),
+        &[
+            &Points3D::new(b.clone())
+                .with_radii([0.004])
+                .with_colors([colors::ANCHOR])
+                .with_labels(labels("b")) as &dyn rerun::AsComponents,
+            &platform,
+        ],
     )?;
     let mut outline = b;
     outline.push(outline[0]);
     rec.log_static(
         "robot/platform/outline",
-        &LineStrips3D::new([outline]).with_radii([0.002]).with_colors([colors::PLATFORM]),
+        &[
+            &LineStrips3D::new([outline]).with_radii([0.0015]).with_colors([colors::PLATFORM])
+                as &dyn rerun::AsComponents,
+            &platform,
+        ],
     )?;
-    rec.log_static("robot/legs", &Capsules3D::update_fields().with_fill_mode(FillMode::Solid))?;
+    rec.log_static(
+        "robot/brakes",
+        &Cylinders3D::from_lengths_and_radii([BRAKE.1; LEGS], [BRAKE.0; LEGS])
+            .with_centers(model.legs.iter().map(|l| {
+                let a = v3(&l.base_anchor);
+                [a[0], a[1], a[2] + BRAKE.1 / 2.0]
+            }))
+            .with_fill_mode(FillMode::Solid),
+    )?;
     Ok(())
 }
 
-/// The robot standing at `pose` with every brake released, at step 0 (for recordings without a plan; a
-/// static pose would shadow the animation).
-pub fn log_pose(rec: &RecordingStream, model: &RobotModel, pose: &Pose) -> Result<(), VizError> {
-    let sample = super::trajectory::at_rest(model, pose);
-    log_states(rec, model, &[sample], [TimeColumn::new_sequence(STEP, [0])])
-}
-
-/// The robot at one sample, at the stream's current time (the live log of an execution).
-pub(crate) fn log_sample(rec: &RecordingStream, model: &RobotModel, s: &Sample) -> Result<(), VizError> {
-    log_states(rec, model, std::slice::from_ref(s), [TimeColumn::new_duration_secs(TIME, [s.time])])
-}
-
-/// Logs the played-back plan: animation, markers, series, text log.
-pub fn log_plan(rec: &RecordingStream, model: &RobotModel, traj: &Trajectory) -> Result<(), VizError> {
-    let times: Vec<f64> = traj.samples.iter().map(|s| s.time).collect();
-    log_states(rec, model, &traj.samples, [TimeColumn::new_duration_secs(TIME, times.clone())])?;
-    // The state at the end of every step, on both timelines (step 0 = the start).
-    let mut at_steps = vec![traj.samples[0]];
-    at_steps.extend(traj.events.iter().map(|e| e.state));
-    let steps = TimeColumn::new_sequence(STEP, at_steps.iter().map(|s| s.step as i64));
-    let step_times = TimeColumn::new_duration_secs(TIME, at_steps.iter().map(|s| s.time));
-    log_states(rec, model, &at_steps, [steps, step_times])?;
-    log_markers(rec, traj)?;
-    log_text(rec, traj)?;
-    log_series(rec, traj)?;
-    Ok(())
-}
-
-/// The platform transform and the leg capsules at every sample, as columns.
-fn log_states<const N: usize>(
+/// The robot standing at `pose` with every brake released, at step 0 and time 0 (for recordings without a
+/// plan; a static pose would shadow an animation).
+pub fn log_pose(
     rec: &RecordingStream,
     model: &RobotModel,
-    samples: &[Sample],
-    indexes: [TimeColumn; N],
+    scene: &UrdfScene,
+    pose: &Pose,
 ) -> Result<(), VizError> {
-    let (translations, quaternions): (Vec<[f32; 3]>, Vec<Quaternion>) = samples
-        .iter()
-        .map(|s| {
-            (v3(&s.pose.translation), quaternion(&UnitQuaternion::from_rotation_matrix(&s.pose.rotation)))
-        })
-        .unzip();
-    rec.send_columns(
-        "robot/platform",
-        indexes.clone(),
-        Transform3D::update_fields()
-            .with_many_translation(translations)
-            .with_many_quaternion(quaternions)
-            .columns_of_unit_batches()?,
-    )?;
-    let mut capsules = CapsuleRows::default();
+    let sample = super::trajectory::at_rest(model, pose);
+    log_states(rec, model, scene, &[sample], &Index { time: vec![0.0], step: Some(vec![0]) })
+}
+
+/// The robot at one sample, at its time (the live log of an execution).
+pub(crate) fn log_sample(
+    rec: &RecordingStream,
+    model: &RobotModel,
+    scene: &UrdfScene,
+    s: &Sample,
+) -> Result<(), VizError> {
+    log_states(rec, model, scene, std::slice::from_ref(s), &Index { time: vec![s.time], step: None })
+}
+
+/// The joints and the brake markers at every sample, as columns.
+pub(crate) fn log_states(
+    rec: &RecordingStream,
+    model: &RobotModel,
+    scene: &UrdfScene,
+    samples: &[Sample],
+    index: &Index,
+) -> Result<(), VizError> {
+    log_joints(rec, model, scene, samples, index)?;
+    let (mut brake_colors, mut labels) = (Vec::new(), Vec::new());
     for s in samples {
-        capsules.push(model, s);
-    }
-    let rows = samples.len();
-    rec.send_columns(
-        "robot/legs",
-        indexes,
-        Capsules3D::from_lengths_and_radii(capsules.lengths, capsules.radii)
-            .with_translations(capsules.translations)
-            .with_quaternions(capsules.quaternions)
-            .with_colors(capsules.colors)
-            .with_labels(capsules.labels)
-            .columns(std::iter::repeat_n(LEGS, rows))?,
-    )?;
-    Ok(())
-}
-
-/// The four capsules of every sample, flattened.
-#[derive(Default)]
-struct CapsuleRows {
-    lengths: Vec<f32>,
-    radii: Vec<f32>,
-    translations: Vec<[f32; 3]>,
-    quaternions: Vec<Quaternion>,
-    colors: Vec<rerun::Color>,
-    labels: Vec<String>,
-}
-
-impl CapsuleRows {
-    fn push(&mut self, model: &RobotModel, s: &Sample) {
-        let legs = leg_states(model, &s.pose);
-        for (k, leg) in legs.iter().enumerate() {
-            let rot = UnitQuaternion::rotation_between(&Vector3::z(), &leg.direction)
-                .unwrap_or_else(UnitQuaternion::identity);
+        for k in 0..LEGS {
             let locked = s.locked.is_some_and(|p| p.is_locked(k));
-            self.lengths.push(leg.length as f32);
-            self.radii.push(model.legs[k].radius as f32);
-            self.translations.push(v3(&model.legs[k].base_anchor));
-            self.quaternions.push(quaternion(&rot));
-            self.colors.push(if locked { colors::LOCKED } else { colors::RELEASED });
-            self.labels.push(if locked { format!("leg{} locked", k + 1) } else { format!("leg{}", k + 1) });
+            brake_colors.push(if locked { colors::LOCKED } else { colors::RELEASED });
+            labels.push(if locked { format!("leg{} locked", k + 1) } else { format!("leg{}", k + 1) });
         }
     }
-}
-
-/// Start, goal, via poses and the path of the platform centre (static).
-fn log_markers(rec: &RecordingStream, traj: &Trajectory) -> Result<(), VizError> {
-    let first = traj.samples.first().expect("a trajectory starts somewhere");
-    let last = traj.samples.last().expect("a trajectory ends somewhere");
-    rec.log_static(
-        "plan/start",
-        &Points3D::new([v3(&first.pose.translation)])
-            .with_radii([0.004])
-            .with_colors([colors::START])
-            .with_labels(["start"]),
-    )?;
-    rec.log_static(
-        "plan/goal",
-        &Points3D::new([v3(&last.pose.translation)])
-            .with_radii([0.004])
-            .with_colors([colors::GOAL])
-            .with_labels(["goal"]),
-    )?;
-    rec.log_static(
-        "plan/via",
-        &Points3D::new(traj.via.iter().map(|(_, p)| v3(&p.translation)))
-            .with_radii([0.003])
-            .with_colors([colors::VIA])
-            .with_labels(
-                traj.via.iter().enumerate().map(|(k, (step, _))| format!("via {} (step {step})", k + 1)),
-            )
-            .with_show_labels(false),
-    )?;
-    rec.log_static(
-        "plan/path",
-        &LineStrips3D::new([traj.samples.iter().map(|s| v3(&s.pose.translation)).collect::<Vec<_>>()])
-            .with_radii([0.0008])
-            .with_colors([colors::PATH]),
-    )?;
-    Ok(())
-}
-
-/// The maneuver sequence as a text log, one entry per step (and the start), on both timelines.
-fn log_text(rec: &RecordingStream, traj: &Trajectory) -> Result<(), VizError> {
-    let p = traj.samples[0].pose.to_array();
-    let mut texts = vec![format!(
-        "start at x,y,z = {:.4}, {:.4}, {:.4} m, roll,pitch,yaw = {:.4}, {:.4}, {:.4} rad; plan of {} steps, {:.1} s",
-        p[0],
-        p[1],
-        p[2],
-        p[3],
-        p[4],
-        p[5],
-        traj.events.len(),
-        traj.duration
-    )];
-    let mut steps = vec![0i64];
-    let mut times = vec![0.0];
-    for e in &traj.events {
-        texts.push(format!("step {}: {}", e.step, e.text));
-        steps.push(e.step as i64);
-        times.push(e.start);
-    }
     rec.send_columns(
-        "plan/log",
-        [TimeColumn::new_sequence(STEP, steps), TimeColumn::new_duration_secs(TIME, times)],
-        TextLog::update_fields().with_many_text(texts).columns_of_unit_batches()?,
+        "robot/brakes",
+        index.columns(),
+        Cylinders3D::update_fields()
+            .with_colors(brake_colors)
+            .with_labels(labels)
+            .columns(std::iter::repeat_n(LEGS, samples.len()))?,
     )?;
     Ok(())
+}
+
+/// `samples` on the `time` timeline.
+pub(crate) fn time_index(samples: &[Sample]) -> Index {
+    Index { time: samples.iter().map(|s| s.time).collect(), step: None }
+}
+
+/// Both timelines, for the states at the end of plan steps.
+pub(crate) fn step_index(samples: &[Sample]) -> Index {
+    Index {
+        time: samples.iter().map(|s| s.time).collect(),
+        step: Some(samples.iter().map(|s| s.step as i64).collect()),
+    }
 }

@@ -4,6 +4,7 @@
 pub mod cli;
 pub mod maestro_emulator;
 pub mod replay;
+pub mod rrd;
 
 use rand::rngs::StdRng;
 use rbrps::kinematics::Pose;

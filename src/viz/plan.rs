@@ -1,0 +1,106 @@
+//! A played-back plan in a recording: the robot animated along it, the start, goal and via poses, the
+//! platform's path, the maneuver log and the time series.
+//!
+//! Entity paths: `plan/{start,goal,via,path}` (static), `plan/log` (`TextLog`, one entry per step and the
+//! start, on both timelines), and those of [`super::robot`] and [`super::series`].
+
+use super::robot::{log_states, step_index, time_index};
+use super::series::log_series;
+use super::trajectory::Trajectory;
+use super::urdf::{UrdfScene, v3};
+use super::{STEP, TIME, VizError, colors};
+use crate::model::RobotModel;
+use rerun::{LineStrips3D, Points3D, RecordingStream, TextLog, TimeColumn};
+
+// Sizes in UI points (negative radii), not metres: the markers read the same in the robot's view (half a
+// metre across) and in the roadmap's close-up (a few centimetres).
+/// Start and goal markers.
+const MARKER: f32 = -6.0;
+/// Via poses.
+const VIA: f32 = -4.0;
+/// The platform's path.
+const PATH: f32 = -1.0;
+
+/// Logs the played-back plan: animation, markers, series, text log.
+pub fn log_plan(
+    rec: &RecordingStream,
+    model: &RobotModel,
+    scene: &UrdfScene,
+    traj: &Trajectory,
+) -> Result<(), VizError> {
+    log_states(rec, model, scene, &traj.samples, &time_index(&traj.samples))?;
+    // The state at the end of every step, on both timelines (step 0 = the start).
+    let mut at_steps = vec![traj.samples[0]];
+    at_steps.extend(traj.events.iter().map(|e| e.state));
+    log_states(rec, model, scene, &at_steps, &step_index(&at_steps))?;
+    log_markers(rec, traj)?;
+    log_text(rec, traj)?;
+    log_series(rec, traj)?;
+    Ok(())
+}
+
+/// Start, goal, via poses and the path of the platform centre (static).
+fn log_markers(rec: &RecordingStream, traj: &Trajectory) -> Result<(), VizError> {
+    let first = traj.samples.first().expect("a trajectory starts somewhere");
+    let last = traj.samples.last().expect("a trajectory ends somewhere");
+    rec.log_static(
+        "plan/start",
+        &Points3D::new([v3(&first.pose.translation)])
+            .with_radii([MARKER])
+            .with_colors([colors::START])
+            .with_labels(["start"]),
+    )?;
+    rec.log_static(
+        "plan/goal",
+        &Points3D::new([v3(&last.pose.translation)])
+            .with_radii([MARKER])
+            .with_colors([colors::GOAL])
+            .with_labels(["goal"]),
+    )?;
+    rec.log_static(
+        "plan/via",
+        &Points3D::new(traj.via.iter().map(|(_, p)| v3(&p.translation)))
+            .with_radii([VIA])
+            .with_colors([colors::VIA])
+            .with_labels(
+                traj.via.iter().enumerate().map(|(k, (step, _))| format!("via {} (step {step})", k + 1)),
+            )
+            .with_show_labels(false),
+    )?;
+    rec.log_static(
+        "plan/path",
+        &LineStrips3D::new([traj.samples.iter().map(|s| v3(&s.pose.translation)).collect::<Vec<_>>()])
+            .with_radii([PATH])
+            .with_colors([colors::PATH]),
+    )?;
+    Ok(())
+}
+
+/// The maneuver sequence as a text log, one entry per step (and the start), on both timelines.
+fn log_text(rec: &RecordingStream, traj: &Trajectory) -> Result<(), VizError> {
+    let p = traj.samples[0].pose.to_array();
+    let mut texts = vec![format!(
+        "start at x,y,z = {:.4}, {:.4}, {:.4} m, roll,pitch,yaw = {:.4}, {:.4}, {:.4} rad; plan of {} steps, {:.1} s",
+        p[0],
+        p[1],
+        p[2],
+        p[3],
+        p[4],
+        p[5],
+        traj.events.len(),
+        traj.duration
+    )];
+    let mut steps = vec![0i64];
+    let mut times = vec![0.0];
+    for e in &traj.events {
+        texts.push(format!("step {}: {}", e.step, e.text));
+        steps.push(e.step as i64);
+        times.push(e.start);
+    }
+    rec.send_columns(
+        "plan/log",
+        [TimeColumn::new_sequence(STEP, steps), TimeColumn::new_duration_secs(TIME, times)],
+        TextLog::update_fields().with_many_text(texts).columns_of_unit_batches()?,
+    )?;
+    Ok(())
+}
