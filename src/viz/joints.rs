@@ -48,7 +48,74 @@ pub fn leg_positions(model: &RobotModel, s: &Sample) -> [[f64; 3]; LEGS] {
     })
 }
 
-/// Logs the moving joints of `scene` at every sample in `samples`, on the timelines of `index`.
+/// One moving joint over a batch of samples.
+struct Motion<'a> {
+    entity: String,
+    parent: &'a str,
+    child: &'a str,
+    translations: Vec<[f32; 3]>,
+    rotations: Vec<rerun::Quaternion>,
+    /// `width` positions per sample.
+    values: Vec<f64>,
+    width: usize,
+}
+
+impl<'a> Motion<'a> {
+    fn new(
+        joint: &'a urdf_rs::Joint,
+        moved: impl Iterator<Item = (nalgebra::Vector3<f64>, UnitQuaternion<f64>)>,
+        values: Vec<f64>,
+        width: usize,
+    ) -> Self {
+        let (translations, rotations) = moved.map(|(t, q)| (v3(&t), quaternion(&q))).unzip();
+        Self {
+            entity: joint_entity(&joint.name),
+            parent: &joint.parent.link,
+            child: &joint.child.link,
+            translations,
+            rotations,
+            values,
+            width,
+        }
+    }
+
+    fn transforms(&self) -> Transform3D {
+        let rows = self.translations.len();
+        Transform3D::update_fields()
+            .with_many_translation(self.translations.iter().copied())
+            .with_many_quaternion(self.rotations.iter().copied())
+            .with_many_parent_frame(std::iter::repeat_n(self.parent, rows))
+            .with_many_child_frame(std::iter::repeat_n(self.child, rows))
+    }
+}
+
+/// Every moving joint of `scene` at every sample: the legs' from the inverse kinematics, the platform's
+/// floating joint from the pose.
+fn motions<'a>(
+    model: &RobotModel,
+    scene: &'a UrdfScene,
+    samples: &[Sample],
+) -> Result<Vec<Motion<'a>>, VizError> {
+    let positions: Vec<[[f64; 3]; LEGS]> = samples.iter().map(|s| leg_positions(model, s)).collect();
+    let mut out = Vec::with_capacity(3 * LEGS + 1);
+    for (k, leg) in model.legs.iter().enumerate() {
+        for (d, name) in [&leg.joints.lock, &leg.joints.swing, &leg.joints.slide].into_iter().enumerate() {
+            let joint = scene.joint(name)?;
+            let q: Vec<f64> = positions.iter().map(|p| p[k][d]).collect();
+            let moved = q.iter().map(|q| joint_transform(joint, *q));
+            out.push(Motion::new(joint, moved, q.clone(), 1));
+        }
+    }
+    let joint = scene.joint(&model.platform_joint)?;
+    let moved =
+        samples.iter().map(|s| (s.pose.translation, UnitQuaternion::from_rotation_matrix(&s.pose.rotation)));
+    let values = samples.iter().flat_map(|s| s.pose.to_array()).collect();
+    out.push(Motion::new(joint, moved, values, 6));
+    Ok(out)
+}
+
+/// Logs the moving joints at every sample in `samples` as columns on the timelines of `index` (a whole
+/// trajectory: one chunk per joint).
 pub(crate) fn log_joints(
     rec: &RecordingStream,
     model: &RobotModel,
@@ -56,52 +123,26 @@ pub(crate) fn log_joints(
     samples: &[Sample],
     index: &Index,
 ) -> Result<(), VizError> {
-    let positions: Vec<[[f64; 3]; LEGS]> = samples.iter().map(|s| leg_positions(model, s)).collect();
-    for (k, leg) in model.legs.iter().enumerate() {
-        for (d, name) in [&leg.joints.lock, &leg.joints.swing, &leg.joints.slide].into_iter().enumerate() {
-            let joint = scene.joint(name)?;
-            let q: Vec<f64> = positions.iter().map(|p| p[k][d]).collect();
-            let moved = q.iter().map(|q| joint_transform(joint, *q));
-            log_joint(rec, name, &joint.parent.link, &joint.child.link, moved, q.clone(), 1, index)?;
-        }
+    for m in motions(model, scene, samples)? {
+        let rows = m.translations.len();
+        let mut columns: Vec<_> = m.transforms().columns_of_unit_batches()?.collect();
+        columns.extend(Scalars::new(m.values.iter().copied()).columns(std::iter::repeat_n(m.width, rows))?);
+        rec.send_columns(m.entity.as_str(), index.columns(), columns)?;
     }
-    let joint = scene.joint(&model.platform_joint)?;
-    let moved =
-        samples.iter().map(|s| (s.pose.translation, UnitQuaternion::from_rotation_matrix(&s.pose.rotation)));
-    let values = samples.iter().flat_map(|s| s.pose.to_array()).collect();
-    log_joint(rec, &joint.name, &joint.parent.link, &joint.child.link, moved, values, 6, index)
+    Ok(())
 }
 
-/// One joint's transforms and positions (`width` values per row) as columns.
-#[allow(clippy::too_many_arguments)]
-fn log_joint(
+/// Logs the moving joints at `s` as rows at the stream's current time (the live log: the SDK's batcher
+/// gathers the rows of a few frames into one chunk per joint, where one `send_columns` per frame would
+/// write a chunk, and its overhead, per joint and frame).
+pub(crate) fn log_joints_now(
     rec: &RecordingStream,
-    name: &str,
-    parent: &str,
-    child: &str,
-    moved: impl Iterator<Item = (nalgebra::Vector3<f64>, UnitQuaternion<f64>)>,
-    values: Vec<f64>,
-    width: usize,
-    index: &Index,
+    model: &RobotModel,
+    scene: &UrdfScene,
+    s: &Sample,
 ) -> Result<(), VizError> {
-    let (translations, rotations): (Vec<[f32; 3]>, Vec<rerun::Quaternion>) =
-        moved.map(|(t, q)| (v3(&t), quaternion(&q))).unzip();
-    let rows = translations.len();
-    let entity = joint_entity(name);
-    rec.send_columns(
-        entity.as_str(),
-        index.columns(),
-        Transform3D::update_fields()
-            .with_many_translation(translations)
-            .with_many_quaternion(rotations)
-            .with_many_parent_frame(std::iter::repeat_n(parent, rows))
-            .with_many_child_frame(std::iter::repeat_n(child, rows))
-            .columns_of_unit_batches()?,
-    )?;
-    rec.send_columns(
-        entity.as_str(),
-        index.columns(),
-        Scalars::new(values).columns(std::iter::repeat_n(width, rows))?,
-    )?;
+    for m in motions(model, scene, std::slice::from_ref(s))? {
+        rec.log(m.entity.as_str(), &[&m.transforms() as &dyn rerun::AsComponents, &Scalars::new(m.values)])?;
+    }
     Ok(())
 }

@@ -7,7 +7,7 @@
 //! link's frame, so they ride with it), `robot/brakes` (`Cylinders3D` at the `A_i`; colours and labels
 //! animated).
 
-use super::joints::{Index, log_joints};
+use super::joints::{Index, log_joints, log_joints_now};
 use super::trajectory::Sample;
 use super::urdf::{UrdfScene, v3};
 use super::{VizError, colors};
@@ -79,14 +79,30 @@ pub fn log_pose(
     log_states(rec, model, scene, &[sample], &Index { time: vec![0.0], step: Some(vec![0]) })
 }
 
-/// The robot at one sample, at its time (the live log of an execution).
+/// The robot at one sample, as rows at the stream's current time (the live log of an execution).
 pub(crate) fn log_sample(
     rec: &RecordingStream,
     model: &RobotModel,
     scene: &UrdfScene,
     s: &Sample,
 ) -> Result<(), VizError> {
-    log_states(rec, model, scene, std::slice::from_ref(s), &Index { time: vec![s.time], step: None })
+    log_joints_now(rec, model, scene, s)?;
+    let (colors, labels) = brakes(std::slice::from_ref(s));
+    rec.log("robot/brakes", &Cylinders3D::update_fields().with_colors(colors).with_labels(labels))?;
+    Ok(())
+}
+
+/// The brake markers' colours and labels at every sample, flattened.
+fn brakes(samples: &[Sample]) -> (Vec<rerun::Color>, Vec<String>) {
+    let (mut colors, mut labels) = (Vec::new(), Vec::new());
+    for s in samples {
+        for k in 0..LEGS {
+            let locked = s.locked.is_some_and(|p| p.is_locked(k));
+            colors.push(if locked { colors::LOCKED } else { colors::RELEASED });
+            labels.push(if locked { format!("leg{} locked", k + 1) } else { format!("leg{}", k + 1) });
+        }
+    }
+    (colors, labels)
 }
 
 /// The joints and the brake markers at every sample, as columns.
@@ -98,14 +114,7 @@ pub(crate) fn log_states(
     index: &Index,
 ) -> Result<(), VizError> {
     log_joints(rec, model, scene, samples, index)?;
-    let (mut brake_colors, mut labels) = (Vec::new(), Vec::new());
-    for s in samples {
-        for k in 0..LEGS {
-            let locked = s.locked.is_some_and(|p| p.is_locked(k));
-            brake_colors.push(if locked { colors::LOCKED } else { colors::RELEASED });
-            labels.push(if locked { format!("leg{} locked", k + 1) } else { format!("leg{}", k + 1) });
-        }
-    }
+    let (brake_colors, labels) = brakes(samples);
     rec.send_columns(
         "robot/brakes",
         index.columns(),
