@@ -280,6 +280,18 @@ fn an_execution_recording_has_planned_and_measured_lengths_brakes_mode_faults_an
     assert!(series > 100.0 * duration && series < 260.0 * duration, "{series} rows in {duration} s");
     let robot = rows(&engine, "time", "/robot/brakes") as f64;
     assert!(robot > 10.0 * duration && robot < 40.0 * duration, "{robot} robot rows in {duration} s");
+    // Every brake state is drawn: the pairs in turn while running, all four locked at the end.
+    let labels = common::rrd::by_time::<rerun::components::Text>(
+        &engine,
+        "/robot/brakes",
+        "time",
+        rerun::Cylinders3D::descriptor_labels(),
+    );
+    let last: Vec<&str> = labels.values().last().unwrap().iter().map(|t| t.as_str()).collect();
+    assert_eq!(last, ["leg1 locked", "leg2 locked", "leg3 locked", "leg4 locked"]);
+    let states: BTreeSet<Vec<String>> =
+        labels.values().map(|b| b.iter().map(|t| t.as_str().to_string()).collect()).collect();
+    assert!(states.len() >= 3, "{states:?}");
     // The robot at the measured state: its joints close the loops in every frame too.
     let frames = check_loops(&engine, &rbrps::model::RobotModel::builtin(), "time") as f64;
     assert!(frames > 10.0 * duration, "{frames} frames in {duration} s");

@@ -6,7 +6,8 @@
 //! It knows the model, the kinematics and an [`Observation`]; not iceoryx2, the controller or the executor
 //! (the caller turns the controller's state into an observation). Where the rig reports no pose (the servo
 //! card) the pose is tracked by forward kinematics of the locked pair from the previous one, as the
-//! simulator does. The robot is drawn at most [`ROBOT_RATE_HZ`] times a second; the series at every call.
+//! simulator does. The robot is drawn [`ROBOT_RATE_HZ`] times a second and whenever a brake changes; the
+//! series at every call.
 //!
 //! Entity paths: `execution/length/leg{k}/{planned,measured}`, `execution/brake/leg{k}` (leg k's band: k−1
 //! locked, k−0.2 released), `execution/mode` (the mode code), `execution/log`, and the robot's (shared with
@@ -61,7 +62,8 @@ pub struct LiveLog {
     pose: Pose,
     mode: Option<u32>,
     faults: u32,
-    robot_at: Option<f64>,
+    /// When the robot was last drawn, and with which brakes locked.
+    robot_at: Option<(f64, [bool; LEGS])>,
 }
 
 impl LiveLog {
@@ -108,10 +110,13 @@ impl LiveLog {
         rec.log("execution/mode", &Scalars::single(f64::from(obs.mode.0)))?;
         self.log_events(rec, obs)?;
         self.track(obs);
-        if self.robot_at.is_none_or(|t| obs.t_s - t >= 1.0 / ROBOT_RATE_HZ) {
-            self.robot_at = Some(obs.t_s);
+        // At the drawing rate, and whenever a brake changes (a switch lasts a few cycles; the rig locks all
+        // four at the end): the recording shows every brake state the rig went through.
+        let locked = obs.released.map(|r| !r);
+        if self.robot_at.is_none_or(|(t, l)| obs.t_s - t >= 1.0 / ROBOT_RATE_HZ || l != locked) {
+            self.robot_at = Some((obs.t_s, locked));
             let sample: Sample = sample_at(&self.model, obs.t_s, &self.pose, obs.pair);
-            log_sample(rec, &self.model, &self.scene, &sample)?;
+            log_sample(rec, &self.model, &self.scene, &sample, locked)?;
         }
         Ok(())
     }

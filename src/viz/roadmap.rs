@@ -87,7 +87,7 @@ pub fn log_roadmap(
         "roadmap/edges",
         &LineStrips3D::new(roadmap.edges.iter().map(strip))
             .with_colors(
-                rank.iter().map(|r| colors::with_alpha(colors::ramp(1.0 - r), (170.0 - 140.0 * r) as u8)),
+                rank.iter().map(|r| colors::with_alpha(colors::ramp(1.0 - r), (130.0 - 110.0 * r) as u8)),
             )
             .with_radii(rank.iter().map(|r| EDGE[0] + (EDGE[1] - EDGE[0]) * *r as f32)),
     )?;

@@ -79,25 +79,26 @@ pub fn log_pose(
     log_states(rec, model, scene, &[sample], &Index { time: vec![0.0], step: Some(vec![0]) })
 }
 
-/// The robot at one sample, as rows at the stream's current time (the live log of an execution).
+/// The robot at one sample with the brakes `locked` (all four may hold: the rig at rest), as rows at the
+/// stream's current time (the live log of an execution).
 pub(crate) fn log_sample(
     rec: &RecordingStream,
     model: &RobotModel,
     scene: &UrdfScene,
     s: &Sample,
+    locked: [bool; LEGS],
 ) -> Result<(), VizError> {
     log_joints_now(rec, model, scene, s)?;
-    let (colors, labels) = brakes(std::slice::from_ref(s));
+    let (colors, labels) = brakes([locked].into_iter());
     rec.log("robot/brakes", &Cylinders3D::update_fields().with_colors(colors).with_labels(labels))?;
     Ok(())
 }
 
-/// The brake markers' colours and labels at every sample, flattened.
-fn brakes(samples: &[Sample]) -> (Vec<rerun::Color>, Vec<String>) {
+/// The brake markers' colours and labels for each state's locked legs, flattened.
+fn brakes(states: impl Iterator<Item = [bool; LEGS]>) -> (Vec<rerun::Color>, Vec<String>) {
     let (mut colors, mut labels) = (Vec::new(), Vec::new());
-    for s in samples {
-        for k in 0..LEGS {
-            let locked = s.locked.is_some_and(|p| p.is_locked(k));
+    for locked in states {
+        for (k, locked) in locked.into_iter().enumerate() {
             colors.push(if locked { colors::LOCKED } else { colors::RELEASED });
             labels.push(if locked { format!("leg{} locked", k + 1) } else { format!("leg{}", k + 1) });
         }
@@ -114,7 +115,8 @@ pub(crate) fn log_states(
     index: &Index,
 ) -> Result<(), VizError> {
     log_joints(rec, model, scene, samples, index)?;
-    let (brake_colors, labels) = brakes(samples);
+    let (brake_colors, labels) =
+        brakes(samples.iter().map(|s| std::array::from_fn(|k| s.locked.is_some_and(|p| p.is_locked(k)))));
     rec.send_columns(
         "robot/brakes",
         index.columns(),
