@@ -98,7 +98,7 @@ pub fn log_roadmap(
             .with_colors(
                 backbone
                     .iter()
-                    .map(|&e| colors::with_alpha(colors::FAINT, (70.0 - 200.0 * rank[e]).max(20.0) as u8)),
+                    .map(|&e| colors::with_alpha(colors::FAINT, (50.0 - 300.0 * rank[e]).max(18.0) as u8)),
             )
             .with_radii([EDGE[2]]),
     )?;
