@@ -91,11 +91,18 @@ impl Leg {
 
 /// The URDF a model was read from: its text and the directory that relative mesh paths in its `<visual>`
 /// elements are resolved against (`None` for text that came from no file, such as the built-in robot).
-/// Only the recordings read it; cloning a model shares the text.
-#[derive(Clone, PartialEq)]
+/// Only the recordings read it; cloning a model shares the text. Two sources are equal when their text is:
+/// the directory only says where to find the mesh files, so the built-in robot equals its file's.
+#[derive(Clone)]
 pub struct UrdfSource {
     pub text: Arc<str>,
     pub dir: Option<PathBuf>,
+}
+
+impl PartialEq for UrdfSource {
+    fn eq(&self, other: &Self) -> bool {
+        self.text == other.text
+    }
 }
 
 impl std::fmt::Debug for UrdfSource {
