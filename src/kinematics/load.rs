@@ -6,6 +6,7 @@
 use super::inverse_position;
 use crate::model::urdf::model_from_urdf;
 use crate::model::{BUILTIN_URDF, BUILTIN_URDF_NAME, ModelError, ModelErrorKind, RobotModel};
+use std::path::Path;
 
 impl RobotModel {
     /// The default robot, `urdf/4rbrps.urdf` as embedded in the binary.
@@ -27,26 +28,35 @@ impl RobotModel {
     }
 
     /// Loads a model from a URDF file.
-    pub fn from_urdf_file(path: impl AsRef<std::path::Path>) -> Result<Self, ModelError> {
+    pub fn from_urdf_file(path: impl AsRef<Path>) -> Result<Self, ModelError> {
         let path = path.as_ref();
         let name = path.display().to_string();
         let text = std::fs::read_to_string(path)
             .map_err(|e| ModelError { source_name: name.clone(), kind: ModelErrorKind::Io(e.to_string()) })?;
-        Self::from_urdf_str(&text, &name)
+        // Meshes named relative to the URDF are resolved against its directory.
+        let dir = path.parent().map(|d| if d.as_os_str().is_empty() { Path::new(".") } else { d });
+        checked(model_from_urdf(&text, dir.map(Path::to_path_buf)), &name)
     }
 
     /// The model in the URDF file `path`, or the built-in one when there is none (what `--urdf` does).
-    pub fn from_urdf_file_or_builtin(path: Option<impl AsRef<std::path::Path>>) -> Result<Self, ModelError> {
+    pub fn from_urdf_file_or_builtin(path: Option<impl AsRef<Path>>) -> Result<Self, ModelError> {
         path.map_or_else(|| Ok(Self::builtin()), Self::from_urdf_file)
     }
 
-    /// Loads a model from URDF text; `source_name` names it in errors.
+    /// Loads a model from URDF text; `source_name` names it in errors. Its `<visual>` meshes, if any, must
+    /// have absolute paths (there is no file to resolve relative ones against): use
+    /// [`RobotModel::from_urdf_file`] for a URDF beside its meshes.
     pub fn from_urdf_str(text: &str, source_name: &str) -> Result<Self, ModelError> {
-        let named = |kind| ModelError { source_name: source_name.to_string(), kind };
-        let model = model_from_urdf(text).map_err(named)?;
-        check_home_closes(&model).map_err(named)?;
-        Ok(model)
+        checked(model_from_urdf(text, None), source_name)
     }
+}
+
+/// A converted model whose loop closes at home, or the error named after its source.
+fn checked(model: Result<RobotModel, ModelErrorKind>, source_name: &str) -> Result<RobotModel, ModelError> {
+    let named = |kind| ModelError { source_name: source_name.to_string(), kind };
+    let model = model.map_err(named)?;
+    check_home_closes(&model).map_err(named)?;
+    Ok(model)
 }
 
 /// The home pose must be reachable: every leg's tip meets its anchor within the joint ranges.

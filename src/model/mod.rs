@@ -1,8 +1,9 @@
 //! The robot model: the geometry and limits of the 4-RbRPS robot, in the frames of SPEC §1.
 //!
 //! `RobotModel` is rbrps's own type. It knows nothing of URDF beyond the names of the joints it came
-//! from (kept so that recordings can animate the URDF); [`urdf`] is the conversion layer that builds it from a
-//! URDF file, and [`RobotModel::builtin`] gives the robot in `urdf/4rbrps.urdf`, embedded in the binary.
+//! from and the file's text (kept, unread, so that recordings can draw the URDF's `<visual>` elements and
+//! animate its joints); [`urdf`] is the conversion layer that builds it from a URDF file, and
+//! [`RobotModel::builtin`] gives the robot in `urdf/4rbrps.urdf`, embedded in the binary.
 //! The model imports nothing from the kinematics: loading a model also checks that its loop closes at the home
 //! pose, which takes the inverse kinematics, so the loaders (`builtin`, `from_urdf_file`, `from_urdf_str`) are
 //! defined in `kinematics::load`, above both.
@@ -16,6 +17,8 @@ pub use error::{ModelError, ModelErrorKind};
 use crate::geometry::{Pose, wrap_angle};
 use nalgebra::Vector3;
 use sha2::{Digest, Sha256};
+use std::path::PathBuf;
+use std::sync::Arc;
 
 /// The URDF of the default robot, as shipped in `urdf/4rbrps.urdf`.
 pub const BUILTIN_URDF: &str = include_str!("../../urdf/4rbrps.urdf");
@@ -89,6 +92,28 @@ impl Leg {
     }
 }
 
+/// The URDF a model was read from: its text and the directory that relative mesh paths in its `<visual>`
+/// elements are resolved against (`None` for text that came from no file, such as the built-in robot).
+/// Only the recordings read it; cloning a model shares the text. Two sources are equal when their text is:
+/// the directory only says where to find the mesh files, so the built-in robot equals its file's.
+#[derive(Clone)]
+pub struct UrdfSource {
+    pub text: Arc<str>,
+    pub dir: Option<PathBuf>,
+}
+
+impl PartialEq for UrdfSource {
+    fn eq(&self, other: &Self) -> bool {
+        self.text == other.text
+    }
+}
+
+impl std::fmt::Debug for UrdfSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("UrdfSource").field("bytes", &self.text.len()).field("dir", &self.dir).finish()
+    }
+}
+
 /// The robot: four legs, the home pose and the discs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobotModel {
@@ -104,6 +129,10 @@ pub struct RobotModel {
     /// Name of the platform link and of the joint that places it at home (for recordings).
     pub platform_link: String,
     pub base_link: String,
+    /// The floating joint that places the platform on the base (its origin is `home`).
+    pub platform_joint: String,
+    /// The URDF this model came from (for recordings).
+    pub urdf: UrdfSource,
 }
 
 impl RobotModel {

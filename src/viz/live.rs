@@ -6,15 +6,17 @@
 //! It knows the model, the kinematics and an [`Observation`]; not iceoryx2, the controller or the executor
 //! (the caller turns the controller's state into an observation). Where the rig reports no pose (the servo
 //! card) the pose is tracked by forward kinematics of the locked pair from the previous one, as the
-//! simulator does. The robot is drawn at most [`ROBOT_RATE_HZ`] times a second; the series at every call.
+//! simulator does. The robot is drawn [`ROBOT_RATE_HZ`] times a second and whenever a brake changes; the
+//! series at every call.
 //!
-//! Entity paths: `execution/length/leg{k}/{planned,measured}`, `execution/brake/leg{k}` (leg k's band: k−1 locked, k−0.2 released),
-//! `execution/mode` (the mode code), `execution/log`, and the robot's `robot/*` (shared with plan recordings).
+//! Entity paths: `execution/length/leg{k}/{planned,measured}`, `execution/brake/leg{k}` (leg k's band: k−1
+//! locked, k−0.2 released), `execution/mode` (the mode code), `execution/log`, and the robot's (shared with
+//! plan recordings: the URDF, `transforms/<joint>` at the measured state, `robot/*`).
 
 use super::robot::log_sample;
 use super::series::style;
 use super::trajectory::{Sample, sample_at};
-use super::{TIME, VizError, colors};
+use super::{TIME, UrdfScene, VizError, colors};
 use crate::kinematics::{Closure, LockedPair, NewtonOptions, Pose, leg_states};
 use crate::model::{LEGS, RobotModel};
 use rerun::{RecordingStream, Scalars, TextLog, TextLogLevel};
@@ -55,18 +57,25 @@ struct LegPaths {
 #[derive(Debug, Clone)]
 pub struct LiveLog {
     model: RobotModel,
+    scene: UrdfScene,
     paths: [LegPaths; LEGS],
     pose: Pose,
     mode: Option<u32>,
     faults: u32,
-    robot_at: Option<f64>,
+    /// When the robot was last drawn, and with which brakes locked.
+    robot_at: Option<(f64, [bool; LEGS])>,
 }
 
 impl LiveLog {
-    /// Logs the static parts (the robot's base and platform, the series' styles) and starts at `start`, the
-    /// plan's start pose.
-    pub fn start(rec: &RecordingStream, model: &RobotModel, start: Pose) -> Result<Self, VizError> {
-        super::log_robot(rec, model)?;
+    /// Logs the static parts (the robot's URDF as `scene` has it, the overlays, the series' styles) and starts
+    /// at `start`, the plan's start pose.
+    pub fn start(
+        rec: &RecordingStream,
+        model: &RobotModel,
+        scene: UrdfScene,
+        start: Pose,
+    ) -> Result<Self, VizError> {
+        super::log_robot(rec, model, &scene)?;
         let paths: [LegPaths; LEGS] = std::array::from_fn(|k| LegPaths {
             planned: format!("execution/length/leg{}/planned", k + 1),
             measured: format!("execution/length/leg{}/measured", k + 1),
@@ -85,7 +94,7 @@ impl LiveLog {
             colors::ROUTE,
             2.0,
         )?;
-        Ok(Self { model: model.clone(), paths, pose: start, mode: None, faults: 0, robot_at: None })
+        Ok(Self { model: model.clone(), scene, paths, pose: start, mode: None, faults: 0, robot_at: None })
     }
 
     /// Logs one observation.
@@ -101,10 +110,13 @@ impl LiveLog {
         rec.log("execution/mode", &Scalars::single(f64::from(obs.mode.0)))?;
         self.log_events(rec, obs)?;
         self.track(obs);
-        if self.robot_at.is_none_or(|t| obs.t_s - t >= 1.0 / ROBOT_RATE_HZ) {
-            self.robot_at = Some(obs.t_s);
+        // At the drawing rate, and whenever a brake changes (a switch lasts a few cycles; the rig locks all
+        // four at the end): the recording shows every brake state the rig went through.
+        let locked = obs.released.map(|r| !r);
+        if self.robot_at.is_none_or(|(t, l)| obs.t_s - t >= 1.0 / ROBOT_RATE_HZ || l != locked) {
+            self.robot_at = Some((obs.t_s, locked));
             let sample: Sample = sample_at(&self.model, obs.t_s, &self.pose, obs.pair);
-            log_sample(rec, &self.model, &sample)?;
+            log_sample(rec, &self.model, &self.scene, &sample, locked)?;
         }
         Ok(())
     }

@@ -6,6 +6,7 @@ pub mod maestro_emulator;
 pub mod maestro_monitor;
 pub mod maestro_rig;
 pub mod replay;
+pub mod rrd;
 
 use rand::rngs::StdRng;
 use rbrps::kinematics::Pose;
