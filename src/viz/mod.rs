@@ -16,6 +16,35 @@
 //! the executor: [`LiveLog`]).
 //! Timelines: `time` (seconds, from the drives' durations) and `step` (0 = start, then one per plan step);
 //! `slice` for a sweep of heatmaps.
+//!
+//! Writing a plan's recording:
+//!
+//! ```
+//! use rbrps::kinematics::Pose;
+//! use rbrps::model::RobotModel;
+//! use rbrps::plan::Plan;
+//! use rbrps::roadmap::{BuildOptions, QueryOptions, build, query};
+//! use rbrps::viz;
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! let model = RobotModel::builtin();
+//! let roadmap = build(&model, &BuildOptions { samples: 8, ..BuildOptions::paper(&model) }, &|_, _| {})?;
+//! let goal = Pose::from_array([0.03, 0.025, 0.302, -0.02, 0.03, 0.04]);
+//! let route = query(&model, &roadmap, &model.home, &goal, &QueryOptions::default())?;
+//! let plan = Plan::from_route(&model, &model.home, &goal, &route);
+//!
+//! let path = std::env::temp_dir().join(format!("rbrps-doctest-{}.rrd", std::process::id()));
+//! let rec = rerun::RecordingStreamBuilder::new(viz::APP_ID).save(&path)?;
+//! let scene = viz::UrdfScene::new(&model)?; // the robot as its URDF draws it
+//! viz::log_robot(&rec, &model, &scene)?;
+//! viz::log_roadmap(&rec, &model, &roadmap, Some(&route))?;
+//! viz::log_plan(&rec, &model, &scene, &viz::simulate(&model, &plan)?)?;
+//! rec.flush_blocking()?; // the file is complete (footer written) once flushed or dropped
+//! drop(rec);
+//! assert!(std::fs::metadata(&path)?.len() > 0);
+//! # std::fs::remove_file(&path)?;
+//! # Ok(())
+//! # }
+//! ```
 
 mod blueprint;
 mod colors;
