@@ -1,9 +1,112 @@
-//! Atomic file writes: a temporary file in the target's directory, flushed to disk, then renamed over the
-//! target, so that an interrupted write never leaves a half file under the target's name and an existing
-//! file is replaced only by a complete one.
+//! The program's files: every file it reads goes through [`read_text`] (a regular file, at most a size cap
+//! per kind, UTF-8), and every file it writes through [`write_atomic`] (a temporary file in the target's
+//! directory, flushed to disk, then renamed over the target, so that an interrupted write never leaves a half
+//! file under the target's name and an existing file is replaced only by a complete one).
 
-use std::io::Write;
+use std::io::{Read, Write};
 use std::path::Path;
+
+/// What a file is, with the most a file of that kind may hold. The caps are far above any real file and
+/// keep a hostile one (`/dev/zero`, a 10 GB file) from exhausting memory.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FileKind {
+    Urdf,
+    Plan,
+    Roadmap,
+    Rig,
+}
+
+impl FileKind {
+    /// The largest file of this kind that is read, bytes.
+    pub const fn max_bytes(self) -> u64 {
+        const MIB: u64 = 1 << 20;
+        match self {
+            FileKind::Urdf => 4 * MIB,
+            FileKind::Plan => 16 * MIB,
+            // A 10,000-node roadmap with k = 10 neighbours is about 13 MB.
+            FileKind::Roadmap => 256 * MIB,
+            FileKind::Rig => MIB,
+        }
+    }
+
+    /// What a file of this kind is called in messages.
+    pub const fn name(self) -> &'static str {
+        match self {
+            FileKind::Urdf => "URDF file",
+            FileKind::Plan => "plan file",
+            FileKind::Roadmap => "roadmap file",
+            FileKind::Rig => "rig file",
+        }
+    }
+}
+
+/// Why a file could not be read.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ReadError {
+    #[error("{0}")]
+    Io(String),
+    #[error("it is {what}, not a file")]
+    NotAFile { what: &'static str },
+    #[error("it is larger than {limit_mib} MiB, more than any {kind} can be")]
+    TooLarge { kind: &'static str, limit_mib: u64 },
+    #[error("it is not UTF-8 text (byte {offset})")]
+    NotUtf8 { offset: usize },
+}
+
+/// What a path that is not a regular file is (for messages).
+fn what_it_is(t: std::fs::FileType) -> Option<&'static str> {
+    use std::os::unix::fs::FileTypeExt;
+    if t.is_file() {
+        None
+    } else if t.is_dir() {
+        Some("a directory")
+    } else if t.is_char_device() {
+        Some("a character device")
+    } else if t.is_block_device() {
+        Some("a block device")
+    } else if t.is_fifo() {
+        Some("a named pipe")
+    } else if t.is_socket() {
+        Some("a socket")
+    } else {
+        Some("not a regular file")
+    }
+}
+
+/// Refuses a path that exists and is not a regular file (following symbolic links); `Ok` for a regular file
+/// or a path that does not exist.
+pub fn refuse_non_regular(path: &Path) -> Result<(), ReadError> {
+    match std::fs::metadata(path) {
+        Ok(m) => what_it_is(m.file_type()).map_or(Ok(()), |what| Err(ReadError::NotAFile { what })),
+        Err(_) => Ok(()),
+    }
+}
+
+/// Reads a text file of `kind`: refuses what is not a regular file (checked before opening, so a named pipe
+/// is never opened and cannot block) and what is larger than [`FileKind::max_bytes`].
+pub fn read_text(path: &Path, kind: FileKind) -> Result<String, ReadError> {
+    let io = |e: std::io::Error| ReadError::Io(e.to_string());
+    let meta = std::fs::metadata(path).map_err(io)?;
+    if let Some(what) = what_it_is(meta.file_type()) {
+        return Err(ReadError::NotAFile { what });
+    }
+    let file = std::fs::File::open(path).map_err(io)?;
+    // What was opened is what counts (the path may have changed since the check).
+    if let Some(what) = what_it_is(file.metadata().map_err(io)?.file_type()) {
+        return Err(ReadError::NotAFile { what });
+    }
+    let limit = kind.max_bytes();
+    let too_large = || ReadError::TooLarge { kind: kind.name(), limit_mib: limit >> 20 };
+    if meta.len() > limit {
+        return Err(too_large());
+    }
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    file.take(limit + 1).read_to_end(&mut bytes).map_err(io)?;
+    if bytes.len() as u64 > limit {
+        return Err(too_large());
+    }
+    String::from_utf8(bytes).map_err(|e| ReadError::NotUtf8 { offset: e.utf8_error().valid_up_to() })
+}
 
 /// Writes `bytes` to `path` atomically.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
@@ -23,4 +126,34 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         let _ = std::fs::remove_file(&tmp);
     }
     result
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn devices_directories_and_oversized_files_are_refused() {
+        let e = read_text(Path::new("/dev/zero"), FileKind::Urdf).unwrap_err();
+        assert_eq!(e, ReadError::NotAFile { what: "a character device" });
+        let dir = std::env::temp_dir();
+        assert_eq!(read_text(&dir, FileKind::Plan).unwrap_err(), ReadError::NotAFile { what: "a directory" });
+        let big = dir.join(format!("rbrps-fsutil-big-{}", std::process::id()));
+        std::fs::write(&big, vec![b' '; (FileKind::Rig.max_bytes() + 1) as usize]).unwrap();
+        let e = read_text(&big, FileKind::Rig).unwrap_err();
+        std::fs::remove_file(&big).unwrap();
+        assert!(matches!(e, ReadError::TooLarge { limit_mib: 1, .. }), "{e}");
+        let missing = read_text(Path::new("/nonexistent/x"), FileKind::Rig).unwrap_err();
+        assert!(matches!(missing, ReadError::Io(_)), "{missing}");
+    }
+
+    #[test]
+    fn a_regular_file_is_read_and_non_utf8_is_named() {
+        let path = std::env::temp_dir().join(format!("rbrps-fsutil-text-{}", std::process::id()));
+        std::fs::write(&path, b"ok \xff").unwrap();
+        assert_eq!(read_text(&path, FileKind::Plan).unwrap_err(), ReadError::NotUtf8 { offset: 3 });
+        std::fs::write(&path, "text").unwrap();
+        assert_eq!(read_text(&path, FileKind::Plan).unwrap(), "text");
+        std::fs::remove_file(&path).unwrap();
+    }
 }

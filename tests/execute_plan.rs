@@ -221,8 +221,12 @@ fn a_rig_that_is_not_at_the_plans_start_is_refused_before_anything_moves() {
     let model = RobotModel::builtin();
     let link = Link::new("xelse");
     let mut plan = two_maneuver_plan(&model);
+    // A plan that is valid on its own (every drive checked by the kinematics), but starts 2 cm from home.
     let away = Configuration::at(&model, &Pose::from_array([0.02, 0.0, 0.3, 0.0, 0.0, 0.0]));
+    let goal = Configuration::at(&model, &Pose::from_array(plan.goal.pose));
     plan.start = (&away).into();
+    plan.steps.clear();
+    maneuver(&model, &away, &goal, &mut plan.steps);
     let file = link.write("plan.json", &plan.to_json());
     let _controller = link.controller();
     let watcher = link.wait_alive();

@@ -1,9 +1,9 @@
 //! Parsing of the comma-separated numbers of SPEC §3 into one-line errors that name the option, checks of
 //! output paths before any work is done, and clap's own errors as one line.
 
-use super::Failure;
 use anyhow::anyhow;
-use std::path::Path;
+use std::ffi::OsString;
+use std::ops::RangeInclusive;
 
 /// `n` comma-separated finite numbers for `option`.
 pub fn parse_values<const N: usize>(option: &str, text: &str, meaning: &str) -> anyhow::Result<[f64; N]> {
@@ -30,26 +30,76 @@ pub fn parse_values<const N: usize>(option: &str, text: &str, meaning: &str) -> 
     Ok(out)
 }
 
-/// A pose `x,y,z,roll,pitch,yaw` (metres, radians).
+/// The largest position (m) and angle (rad) a pose on the command line may have: far beyond any robot, and
+/// small enough that lengths and rotations stay finite and exact enough to describe.
+pub const POSE_LIMITS: [f64; 2] = [1000.0, 1000.0];
+
+/// A pose `x,y,z,roll,pitch,yaw` (metres, radians), each value within [`POSE_LIMITS`].
 pub fn parse_pose(option: &str, text: &str) -> anyhow::Result<[f64; 6]> {
-    parse_values::<6>(option, text, "x,y,z,roll,pitch,yaw in metres and radians")
+    let what = "x,y,z,roll,pitch,yaw in metres and radians";
+    let pose = parse_values::<6>(option, text, what)?;
+    let [metres, radians] = POSE_LIMITS;
+    if let Some(k) = (0..6).find(|&k| pose[k].abs() > if k < 3 { metres } else { radians }) {
+        anyhow::bail!(
+            "{option}: value {} ({:e}) is out of range: positions within ±{metres} m, angles within \
+             ±{radians} rad; give 6 numbers: {what}",
+            k + 1,
+            pose[k]
+        );
+    }
+    Ok(pose)
+}
+
+/// A count or duration option within `range` (inclusive), else a message naming the range.
+pub fn bounded<T>(option: &str, value: T, range: RangeInclusive<T>, unit: &str) -> anyhow::Result<T>
+where
+    T: PartialOrd + std::fmt::Display + Copy,
+{
+    if range.contains(&value) {
+        return Ok(value);
+    }
+    anyhow::bail!("{option}: {value} is outside the allowed range {}..={}{unit}", range.start(), range.end())
+}
+
+/// The one line for an argument that is not UTF-8: which option it belongs to, and what to give instead.
+fn not_utf8(argv: &[OsString], command: &str) -> String {
+    let bad = argv.iter().enumerate().skip(1).find(|(_, a)| a.to_str().is_none());
+    let Some((k, arg)) = bad else {
+        return format!("an argument is not valid UTF-8 text; run '{command} --help' for what to give");
+    };
+    let lossy = arg.to_string_lossy();
+    let (option, lossy) = match lossy.split_once('=') {
+        Some((name, value)) if name.starts_with("--") => (name.to_string(), value.to_string()),
+        _ => match argv[k - 1].to_str() {
+            Some(prev) if prev.starts_with('-') && k > 1 => (prev.to_string(), lossy.to_string()),
+            _ => (format!("argument {k}"), lossy.to_string()),
+        },
+    };
+    format!(
+        "{option}: the value '{lossy}' is not valid UTF-8 text; give it as UTF-8 (run '{command} --help' for \
+         what it takes)"
+    )
 }
 
 /// A command-line error of clap's (several lines: the problem, a tip, the usage) as the one line of SPEC §3:
-/// the problem, the usage, and where to read more. A missing subcommand lists the subcommands.
-pub fn clap_one_line(e: &clap::Error, mut cli: clap::Command) -> String {
+/// the problem, the usage, and where to read more. A missing subcommand lists the subcommands; an argument
+/// that is not UTF-8 is named with its option.
+pub fn clap_one_line(e: &clap::Error, mut cli: clap::Command, argv: &[OsString]) -> String {
     let rendered = e.render().to_string();
     let lines: Vec<&str> = rendered.lines().map(str::trim).filter(|l| !l.is_empty()).collect();
     let usage = lines.iter().find_map(|l| l.strip_prefix("Usage:")).map(str::trim);
     // The command path: the subcommands named on the command line (other words are options and values).
     let mut command = vec![cli.get_name().to_string()];
-    for arg in std::env::args().skip(1) {
-        if let Some(sub) = cli.find_subcommand(&arg).cloned() {
-            command.push(arg);
+    for arg in argv.iter().skip(1).filter_map(|a| a.to_str()) {
+        if let Some(sub) = cli.find_subcommand(arg).cloned() {
+            command.push(arg.to_string());
             cli = sub;
         }
     }
     let command = command.join(" ");
+    if e.kind() == clap::error::ErrorKind::InvalidUtf8 {
+        return not_utf8(argv, &command);
+    }
     if e.kind() == clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
         let subcommands: Vec<&str> = lines
             .iter()
@@ -80,28 +130,4 @@ pub fn clap_one_line(e: &clap::Error, mut cli: clap::Command) -> String {
     }
     let usage = usage.map_or(String::new(), |u| format!("usage: {u}; "));
     format!("{text} ({usage}run '{command} --help' for more)")
-}
-
-/// The directory a file will be written to (`.` for a bare name).
-pub fn parent(path: &Path) -> &Path {
-    match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    }
-}
-
-/// Refuses an output path whose directory does not exist or that names no file, before any work is done.
-pub fn check_output(option: &str, path: &Path) -> Result<(), Failure> {
-    let dir = parent(path);
-    if !dir.is_dir() {
-        return Err(Failure::input(anyhow!(
-            "{option} {}: the directory {} does not exist; create it or write elsewhere",
-            path.display(),
-            dir.display()
-        )));
-    }
-    if path.file_name().is_none() || path.is_dir() {
-        return Err(Failure::input(anyhow!("{option} {}: names no file; add a file name", path.display())));
-    }
-    Ok(())
 }

@@ -3,6 +3,7 @@
 //! sampling box that can be a roadmap node, and warnings. A model that cannot be loaded is exit 2 with the
 //! same message as every other command gives for it.
 
+use super::args::bounded;
 use super::output::{emit, list};
 use super::{Cli, CliResult, Failure, load_model};
 use anyhow::anyhow;
@@ -94,12 +95,13 @@ pub fn run(cli: &Cli, args: &CheckArgs) -> CliResult {
     if args.samples == 0 {
         return Err(Failure::input(anyhow!("--samples: 0 is too few (at least 1)")));
     }
+    // A million samples take about a minute on two cores.
+    bounded("--samples", args.samples, 1..=1_000_000, "").map_err(Failure::input)?;
     let opts = CheckOptions { samples: args.samples, seed: args.seed, ..CheckOptions::for_model(&model) };
     let report = check(&model, &opts);
     let source = path.map_or(rbrps::model::BUILTIN_URDF_NAME.to_string(), |p| p.display().to_string());
     let json = to_json(&model, &report, source);
-    emit(cli.json, &json, || text(&json));
-    Ok(())
+    emit(cli.json, &json, || text(&json))
 }
 
 fn to_json(model: &RobotModel, r: &CheckReport, urdf: String) -> CheckJson {

@@ -2,7 +2,7 @@
 //! that streams the demonstration trajectory (used by the multi-process tests).
 
 use super::maestro;
-use super::output::emit;
+use super::output::{emit, note};
 use super::{Cli, CliResult, Failure};
 use anyhow::anyhow;
 use rbrps::controller::SafetyConfig;
@@ -104,6 +104,13 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &ControllerArgs) -> CliResult {
             "say which rig: --sim (the simulated rig) or --port DEVICE (the Maestro, e.g. /dev/ttyACM0)"
         )));
     }
+    if args.sim && (args.rig.is_some() || args.baud.is_some()) {
+        let given = if args.rig.is_some() { "--rig" } else { "--baud" };
+        return Err(Failure::input(anyhow!(
+            "{given} is for the servo card (--port DEVICE); the simulated rig (--sim) takes its limits from \
+             the URDF: leave {given} out, or drive the card with --port"
+        )));
+    }
     let mut safety = SafetyConfig::from_model(model);
     safety.watchdog = Duration::from_millis(args.watchdog_ms);
     let options = LoopOptions {
@@ -118,6 +125,7 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &ControllerArgs) -> CliResult {
         record_periods: false,
     };
     options.ipc.config().map_err(Failure::input)?;
+    refuse_second_controller(&options.ipc)?;
     // Held until the controller ends: the zero wake-up latency request lasts while the file is open.
     let mut _wakeup_latency = None;
     if let Some(priority) = args.rt_priority {
@@ -125,7 +133,7 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &ControllerArgs) -> CliResult {
             .map_err(|e| Failure::input(anyhow!("--rt-priority: {e}")))?;
         match rbrps::realtime::hold_zero_wakeup_latency() {
             Ok(file) => _wakeup_latency = Some(file),
-            Err(e) => eprintln!("controller: note: {e}; events may wake the loop tens of µs late"),
+            Err(e) => note(format_args!("controller: note: {e}; events may wake the loop tens of µs late")),
         }
     }
     match &args.port {
@@ -149,18 +157,35 @@ fn run_loop<R: Rig>(
     args: &ControllerArgs,
 ) -> CliResult {
     let rt = args.rt_priority.map_or(String::new(), |p| format!(", SCHED_FIFO {p}"));
-    eprintln!(
+    note(format_args!(
         "controller: rig '{}' ({what}), {} Hz, watchdog {} ms{rt}",
         options.ipc.rig, args.rate, args.watchdog_ms
-    );
+    ));
     let report =
         controller_loop::run(rig, safety, options).map_err(|e| Failure { code: 1, error: e.into() })?;
     let final_mode = report.final_mode.map_or("?", |m| m.name());
-    eprintln!("controller: stopped after {} cycles, brakes locked ({final_mode})", report.cycles);
+    note(format_args!("controller: stopped after {} cycles, brakes locked ({final_mode})", report.cycles));
     let json =
         ControllerJson { cycles: report.cycles, dead_nodes_cleaned: report.dead_nodes_cleaned, final_mode };
-    emit(cli.json, &json, String::new);
-    Ok(())
+    emit(cli.json, &json, String::new)
+}
+
+/// A rig has one controller: one already publishing a live heartbeat for this rig name is found before this
+/// one prints anything or touches its rig (iceoryx2 would refuse the second state publisher too, but only
+/// after the start-up line).
+fn refuse_second_controller(ipc: &IpcSettings) -> CliResult {
+    let mut probe = ExecutorOptions::new(ipc.clone());
+    probe.connect_timeout = Duration::ZERO;
+    probe.heartbeat_timeout = Duration::from_millis(200);
+    match Executor::connect(probe) {
+        Ok(exec) => Err(Failure::task(anyhow!(
+            "a controller for rig '{}' is already running (heartbeat {}): stop it first (Ctrl-C or SIGTERM \
+             locks its brakes), or give this one another --rig-name",
+            ipc.rig,
+            exec.state().heartbeat
+        ))),
+        Err(_) => Ok(()),
+    }
 }
 
 #[derive(Debug, clap::Args)]
@@ -226,6 +251,6 @@ pub fn run_demo(cli: &Cli, model: &RobotModel, args: &DemoExecutorArgs) -> CliRe
     emit(cli.json, &json, || match (&json.error, json.max_length_error) {
         (None, Some(e)) => format!("demo trajectory done, final length error {e:.2e} m\n"),
         _ => String::new(),
-    });
+    })?;
     failure.map_or(Ok(()), Err)
 }

@@ -4,15 +4,18 @@
 //! [`rbrps::executor::trajectory_from_plan`], the link and the safe switching are the executor's and the
 //! controller's.
 
+use super::args::bounded;
 use super::controller::LinkArgs;
-use super::output::{emit, list};
+use super::files::Files;
+use super::output::{emit, list, note};
 use super::record::{RecordArgs, Recorder};
 use super::{Cli, CliResult, Failure};
-use anyhow::{Context, anyhow};
+use anyhow::anyhow;
 use indicatif::{ProgressBar, ProgressStyle};
 use rbrps::executor::{
     ExecutionReport, Executor, ExecutorError, ExecutorOptions, Progress, pose_by_fk, trajectory_from_plan,
 };
+use rbrps::fsutil::{FileKind, read_text};
 use rbrps::ipc::State;
 use rbrps::ipc::payload::Mode;
 use rbrps::ipc::payload::fault;
@@ -33,10 +36,10 @@ pub struct ExecuteArgs {
     /// The plan file (`rbrps plan --out`).
     #[arg(value_name = "PLAN.json")]
     pub plan: PathBuf,
-    /// The controller counts as gone after this long without a new heartbeat, ms.
+    /// The controller counts as gone after this long without a new heartbeat, ms (20..=10000).
     #[arg(long, default_value_t = 100)]
     pub heartbeat_ms: u64,
-    /// How long to wait for a controller to answer, ms.
+    /// How long to wait for a controller to answer, ms (0..=60000).
     #[arg(long, default_value_t = 1000)]
     pub connect_ms: u64,
     #[command(flatten)]
@@ -69,20 +72,34 @@ struct ExecuteJson {
     recording: Option<String>,
 }
 
+/// The longest and shortest heartbeat time-out: below 20 ms a loaded machine (or a controller at a low
+/// `--rate`) misses beats that are not lost.
+const HEARTBEAT_MS: std::ops::RangeInclusive<u64> = 20..=10_000;
+
 pub fn run(cli: &Cli, model: &RobotModel, args: &ExecuteArgs) -> CliResult {
-    let plan = load_plan(&args.plan)?;
-    check_robot(&plan, model, &args.plan)?;
+    let heartbeat = bounded("--heartbeat-ms", args.heartbeat_ms, HEARTBEAT_MS, " ms");
+    let connect_ms = bounded("--connect-ms", args.connect_ms, 0..=60_000, " ms");
+    let (heartbeat, connect_ms) = (heartbeat.map_err(Failure::input)?, connect_ms.map_err(Failure::input)?);
+    args.recording.check()?;
+    Files::new()
+        .input("PLAN.json", Some(&args.plan))
+        .input("--urdf", cli.urdf.as_deref())
+        .output("--record", args.recording.record.as_deref())
+        .check()?;
+    let plan = load_plan(&args.plan, model)?;
     let trajectory = trajectory_from_plan(model, &plan)
         .map_err(|e| Failure::input(anyhow!("{}: {e}", args.plan.display())))?;
     let settings = args.link.settings();
     settings.config().map_err(Failure::input)?;
     let mut options = ExecutorOptions::new(settings);
-    options.heartbeat_timeout = Duration::from_millis(args.heartbeat_ms.max(1));
-    options.connect_timeout = Duration::from_millis(args.connect_ms);
-    args.recording.check()?;
-    let mut exec = connect(options)?;
-    check_at_start(exec.state(), &plan)?;
-    let mut live = Live::open(&args.recording, model, &plan)?;
+    options.heartbeat_timeout = Duration::from_millis(heartbeat);
+    options.connect_timeout = Duration::from_millis(connect_ms);
+    let mut json = ExecuteJson { steps: plan.steps.len(), ..Default::default() };
+    // From here on every exit is a failed task or success, and with --json prints exactly one object.
+    let mut exec = connect(options).or_else(|f| failed(cli, &mut json, f))?;
+    check_not_in_fault(exec.state(), &mut json).or_else(|f| failed(cli, &mut json, f))?;
+    check_at_start(exec.state(), &plan).or_else(|f| failed(cli, &mut json, f))?;
+    let mut live = Live::open(&args.recording, model, &plan).or_else(|f| failed(cli, &mut json, f))?;
     let bar = progress_bar(&plan);
     let mut done = 0;
     let since = Instant::now();
@@ -93,11 +110,7 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &ExecuteArgs) -> CliResult {
         }
     });
     bar.finish_and_clear();
-    let mut json = ExecuteJson {
-        steps: plan.steps.len(),
-        duration_s: since.elapsed().as_secs_f64(),
-        ..Default::default()
-    };
+    json.duration_s = since.elapsed().as_secs_f64();
     if let Some(mut l) = live {
         // The state that ended the run (a FAULT, say) never reached the observer: log it too.
         let state = *exec.state();
@@ -106,13 +119,15 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &ExecuteArgs) -> CliResult {
             Ok(_) => ("plan completed".to_string(), true),
             Err(e) => (format!("stopped after {done} of {} steps: {e}", plan.steps.len()), false),
         };
-        json.recording = l.finish(since, &text, ok)?;
+        match l.finish(since, &text, ok) {
+            Ok(path) => json.recording = path,
+            Err(f) => return failed(cli, &mut json, f),
+        }
     }
     match outcome {
         Ok(report) => {
             finished(model, &plan, &report, &mut json);
-            emit(cli.json, &json, || text(&json));
-            Ok(())
+            emit(cli.json, &json, || text(&json))
         }
         Err(e) => {
             let bits = match e {
@@ -121,21 +136,68 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &ExecuteArgs) -> CliResult {
             };
             json.steps_done = done;
             json.faults = fault::names(bits);
-            json.error = Some(e.to_string());
-            if cli.json {
-                emit(true, &json, String::new);
-            }
-            Err(Failure::task(anyhow!("after {done} of {} steps: {e}", plan.steps.len())))
+            let what = format!("after {done} of {} steps: {e}{}", plan.steps.len(), what_to_do(&e));
+            failed(cli, &mut json, Failure::task(anyhow!(what)))
         }
     }
 }
 
-/// Reads and parses a plan file; every error names the file.
-fn load_plan(path: &Path) -> Result<Plan, Failure> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("{}: cannot read the plan", path.display()))
-        .map_err(Failure::input)?;
-    Plan::from_json(&text).map_err(|e| Failure::input(anyhow!("{}: {e}", path.display())))
+/// A failed run: with `--json` its one JSON object (with the error) on standard output, then the failure.
+fn failed<T>(cli: &Cli, json: &mut ExecuteJson, f: Failure) -> Result<T, Failure> {
+    if cli.json {
+        json.error.get_or_insert_with(|| format!("{:#}", f.error));
+        emit(true, json, String::new)?;
+    }
+    Err(f)
+}
+
+/// What to do about a controller in FAULT: it keeps every brake locked until it is reset.
+const AFTER_FAULT: &str = "the controller holds every brake locked until it is reset: clear the cause, then \
+                           restart `rbrps controller` (or send it a Reset command, docs/ipc.md) and plan from \
+                           the rig's pose";
+
+/// A controller already in FAULT would refuse the first command: say so, and what to do, before anything.
+fn check_not_in_fault(state: &State, json: &mut ExecuteJson) -> CliResult {
+    if Mode::from_code(state.mode) != Some(Mode::Fault) {
+        return Ok(());
+    }
+    json.faults = fault::names(state.faults);
+    Err(Failure::task(anyhow!("the controller is in FAULT ({}); {AFTER_FAULT}", json.faults.join(", "))))
+}
+
+/// What the operator does after a failed run: a controller in FAULT keeps every brake locked until it is
+/// reset (a new `rbrps execute` finds it in FAULT and fails at once).
+fn what_to_do(e: &ExecutorError) -> String {
+    match e {
+        ExecutorError::ControllerFault { faults } => {
+            format!(" ({}); {AFTER_FAULT}", fault::names(*faults).join(", "))
+        }
+        ExecutorError::Refused { .. } => {
+            "; docs/ipc.md lists the refusal codes: check that the plan was made \
+                                          for this robot and rig, and plan again from the rig's pose"
+                .into()
+        }
+        ExecutorError::ControllerLost { .. } => "; the controller is gone or stalled: restart `rbrps \
+                                                 controller` (its brakes lock on their own), then plan from \
+                                                 the rig's pose"
+            .into(),
+        _ => String::new(),
+    }
+}
+
+/// Reads, parses and checks a plan file completely (every step, by the kinematics) before anything is sent
+/// to the rig; every error names the file.
+fn load_plan(path: &Path, model: &RobotModel) -> Result<Plan, Failure> {
+    let text = read_text(path, FileKind::Plan).map_err(|e| {
+        Failure::input(anyhow!(
+            "{}: cannot read the plan: {e}; give a file written by `rbrps plan --out FILE`",
+            path.display()
+        ))
+    })?;
+    let plan = Plan::from_json(&text).map_err(|e| Failure::input(anyhow!("{}: {e}", path.display())))?;
+    check_robot(&plan, model, path)?;
+    plan.validate(model).map_err(|e| Failure::input(anyhow!("{}: {e}", path.display())))?;
+    Ok(plan)
 }
 
 /// A plan made for another robot would drive this one along paths nobody checked.
@@ -265,14 +327,14 @@ impl Live {
         }
         let obs = observation(since.elapsed().as_secs_f64(), p);
         if let Err(e) = self.log.observe(&self.recorder.rec, &obs) {
-            eprintln!("execute: the recording stopped ({e}); the plan goes on");
+            note(format_args!("execute: the recording stopped ({e}); the plan goes on"));
             self.failed = true;
         }
     }
 
     fn finish(self, since: Instant, text: &str, ok: bool) -> Result<Option<String>, Failure> {
         let _ = self.log.finish(&self.recorder.rec, since.elapsed().as_secs_f64(), text, ok);
-        Ok(self.recorder.finish()?.map(|p| p.display().to_string()))
+        Ok(self.recorder.finish()?.commit()?.map(|p| p.display().to_string()))
     }
 }
 

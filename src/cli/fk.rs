@@ -16,7 +16,7 @@ pub struct FkArgs {
     /// The four leg lengths d1,d2,d3,d4 (metres).
     #[arg(long, value_name = "D1,D2,D3,D4")]
     pub lengths: String,
-    /// phi of the two locked legs, phi_i,phi_j (radians).
+    /// phi of the two locked legs, in the order --locked names them: phi_i,phi_j (radians).
     #[arg(long, value_name = "A,B", allow_hyphen_values = true)]
     pub phi: String,
     /// Only the solution reached by Newton's method from this pose (the tracker), instead of every mode.
@@ -49,8 +49,12 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &FkArgs) -> CliResult {
     if let Some(k) = lengths.iter().position(|d| *d <= 0.0) {
         return Err(Failure::input(anyhow!("--lengths: value {} must be a positive length", k + 1)));
     }
-    let phi = parse_values::<2>("--phi", &args.phi, "phi of the two locked legs in radians")
+    let written = parse_values::<2>("--phi", &args.phi, "phi of the two locked legs in radians")
         .map_err(Failure::input)?;
+    // The pair is stored with its lower leg first; the angles follow the legs as they were written.
+    let reversed = args.locked.split(',').next().and_then(|a| a.trim().parse::<usize>().ok())
+        != Some(pair.one_based()[0]);
+    let phi = if reversed { [written[1], written[0]] } else { written };
     let closure = Closure { pair, phi, lengths };
     let poses: Vec<Pose> = match &args.near {
         Some(text) => {
@@ -70,8 +74,7 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &FkArgs) -> CliResult {
         })
         .collect();
     let json = FkJson { locked: pair.one_based(), count: solutions.len(), solutions };
-    emit(cli.json, &json, || text(&json));
-    Ok(())
+    emit(cli.json, &json, || text(&json))
 }
 
 fn text(j: &FkJson) -> String {

@@ -40,8 +40,7 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &IkArgs) -> CliResult {
         within_limits: ik.within_limits(),
         violations: ik.violations.iter().map(|v| v.to_string()).collect(),
     };
-    emit(cli.json, &json, || text(&json));
-    Ok(())
+    emit(cli.json, &json, || text(&json))
 }
 
 fn text(j: &IkJson) -> String {

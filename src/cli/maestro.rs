@@ -2,6 +2,7 @@
 //! [`MaestroRig`] and the safety limits that fit both the model and the calibration.
 
 use super::controller::ControllerArgs;
+use super::output::note;
 use super::{CliResult, Failure};
 use anyhow::anyhow;
 use rbrps::controller::SafetyConfig;
@@ -55,15 +56,17 @@ fn check_card_timeout(file: &RigFile, rate_hz: f64) -> CliResult {
 }
 
 fn describe(report: &StartupReport) {
-    eprintln!("controller: the Maestro answered; error register at start-up: {}", report.errors);
+    note(format_args!("controller: the Maestro answered; error register at start-up: {}", report.errors));
     for (k, hold) in report.actuators.iter().enumerate() {
         let fb = report.feedback[k].map_or(String::new(), |l| format!(", feedback {l:.4} m"));
         match hold {
-            ActuatorHold::Held(p) => eprintln!("controller: leg {} held at {:.1} µs{fb}", k + 1, p.micros()),
-            ActuatorHold::Off => eprintln!(
+            ActuatorHold::Held(p) => {
+                note(format_args!("controller: leg {} held at {:.1} µs{fb}", k + 1, p.micros()))
+            }
+            ActuatorHold::Off => note(format_args!(
                 "controller: leg {} not driven by the card (position unknown{fb}): its first move waits a full stroke",
                 k + 1
-            ),
+            )),
         }
     }
 }

@@ -131,8 +131,17 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &ManeuverCmd) -> CliResult {
         candidates: m.candidates.iter().map(CandidateJson::from).collect(),
         best: m.best().map(CandidateJson::from),
     };
-    emit(cli.json, &json, || text(&json));
-    Ok(())
+    emit(cli.json, &json, || text(&json))?;
+    if json.best.is_some() {
+        return Ok(());
+    }
+    // No valid candidate is a failed task (SPEC §3), after the six have been described.
+    let statuses: Vec<&str> = json.candidates.iter().map(|c| c.status).collect();
+    Err(Failure::task(anyhow!(
+        "no valid maneuver: the six candidates are {}; try --via robust or --family, a pose nearer the start, \
+         or `rbrps plan`, which goes through intermediate poses",
+        statuses.join(", ")
+    )))
 }
 
 fn text(j: &ManeuverJson) -> String {

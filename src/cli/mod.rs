@@ -6,6 +6,7 @@ mod args;
 mod check;
 mod controller;
 mod execute;
+mod files;
 mod fk;
 mod ik;
 mod maestro;
@@ -17,6 +18,7 @@ mod record;
 mod roadmap;
 mod singularity;
 mod singularity_map;
+mod viewer;
 
 use clap::{Parser, Subcommand};
 use rbrps::model::{ModelErrorKind, RobotModel};
@@ -84,25 +86,33 @@ impl Failure {
     pub fn task(error: impl Into<anyhow::Error>) -> Self {
         Self { code: 1, error: error.into() }
     }
+    /// Standard output was closed by its reader (`rbrps model | head -c 10`): stop quietly with exit 0, as
+    /// Unix tools do.
+    pub fn quiet() -> Self {
+        Self { code: 0, error: anyhow::anyhow!("standard output was closed") }
+    }
 }
 
 pub type CliResult = Result<(), Failure>;
 
 /// Parses the command line and runs it.
 pub fn main() -> ExitCode {
-    let cli = match Cli::try_parse() {
-        Ok(cli) => cli,
-        Err(e) if !e.use_stderr() => e.exit(),
+    let argv: Vec<std::ffi::OsString> = std::env::args_os().collect();
+    let result = match Cli::try_parse_from(&argv) {
+        Ok(cli) => run(&cli),
+        // `--help` and `--version` are answers: printed like any other (a closed pipe is quiet).
+        Err(e) if !e.use_stderr() => output::stdout(&e.render().to_string()),
         Err(e) => {
-            eprintln!("error: {}", args::clap_one_line(&e, <Cli as clap::CommandFactory>::command()));
-            return ExitCode::from(2);
+            let command = <Cli as clap::CommandFactory>::command();
+            Err(Failure::input(anyhow::anyhow!("{}", args::clap_one_line(&e, command, &argv))))
         }
     };
-    match run(&cli) {
+    match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(f) if f.code == 0 => ExitCode::SUCCESS,
         Err(f) => {
             let msg = format!("{:#}", f.error).replace('\n', " ");
-            eprintln!("error: {msg}");
+            output::note(format_args!("error: {msg}"));
             ExitCode::from(f.code)
         }
     }

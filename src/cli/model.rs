@@ -54,8 +54,7 @@ pub fn run(cli: &Cli, model: &RobotModel) -> CliResult {
         platform_radius: model.platform_radius,
         hash: model.hash(),
     };
-    emit(cli.json, &json, || text(&json));
-    Ok(())
+    emit(cli.json, &json, || text(&json))
 }
 
 fn text(m: &ModelJson) -> String {

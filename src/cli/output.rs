@@ -1,14 +1,40 @@
-//! Printing: one JSON object on standard output with `--json`, a readable text otherwise.
+//! Printing: one JSON object on standard output with `--json`, a readable text otherwise. Everything the
+//! program prints on standard output goes through [`stdout`], so that a closed pipe (`rbrps model | head`)
+//! ends the program quietly with exit 0, as Unix tools do, and a full disk is exit 1 with a message, never a
+//! panic. Messages on standard error go through [`note`], which never fails the command.
 
+use super::{CliResult, Failure};
 use serde::Serialize;
+use std::io::Write;
 
 /// Prints `value` as one JSON object, or `text()` when JSON was not asked for.
-pub fn emit<T: Serialize>(json: bool, value: &T, text: impl FnOnce() -> String) {
+pub fn emit<T: Serialize>(json: bool, value: &T, text: impl FnOnce() -> String) -> CliResult {
     if json {
-        println!("{}", serde_json::to_string_pretty(value).expect("plain data serialises"));
+        let mut s = serde_json::to_string_pretty(value).expect("plain data serialises");
+        s.push('\n');
+        stdout(&s)
     } else {
-        print!("{}", text());
+        stdout(&text())
     }
+}
+
+/// Writes `text` to standard output and flushes it. A reader that went away (`EPIPE`) is
+/// [`Failure::quiet`] (exit 0, no message); any other error (`/dev/full`) is exit 1.
+pub fn stdout(text: &str) -> CliResult {
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Err(Failure::quiet()),
+        Err(e) => Err(Failure::task(anyhow::anyhow!(
+            "cannot write to standard output: {e}; free space on the disk or print elsewhere"
+        ))),
+    }
+}
+
+/// One line on standard error (a log line or a warning); a standard error that cannot be written is ignored:
+/// the command's result does not depend on its log.
+pub fn note(line: std::fmt::Arguments) {
+    let _ = writeln!(std::io::stderr().lock(), "{line}");
 }
 
 pub fn v3(v: &nalgebra::Vector3<f64>) -> [f64; 3] {

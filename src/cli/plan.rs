@@ -1,20 +1,21 @@
 //! `rbrps plan --from P --to P`: query a roadmap (built on the spot when none is given) and write the plan.
 
-use super::args::check_output;
+use super::files::Files;
 use super::maneuver::{ManeuverArgs, reachable_pose};
-use super::output::{emit, list};
-use super::record::RecordArgs;
+use super::output::{emit, list, note};
+use super::record::{Finished, RecordArgs};
 use super::roadmap::{build_with_progress, check_samples};
 use super::{Cli, CliResult, Failure};
 use anyhow::{Context, anyhow};
 use rbrps::controller::SafetyConfig;
+use rbrps::fsutil::{FileKind, read_text};
 use rbrps::kinematics::{LockedPair, Pose};
 use rbrps::model::RobotModel;
 use rbrps::plan::{Plan, Step};
 use rbrps::rig::maestro::{RigFile, safety_within};
 use rbrps::roadmap::{
-    BuildOptions, DEFAULT_MIN_MARGIN, Objective, QueryError, QueryOptions, Roadmap, RoadmapFileError, Route,
-    SimplifyOptions, SwitchTiming, from_json, query,
+    BuildOptions, DEFAULT_MIN_MARGIN, Neighbours, Objective, QueryError, QueryOptions, Roadmap,
+    RoadmapFileError, Route, SimplifyOptions, SwitchTiming, from_json, query,
 };
 use rbrps::viz::{self, GridSpec};
 use serde::Serialize;
@@ -166,9 +167,12 @@ fn default_recording(args: &PlanArgs) -> RecordArgs {
 
 /// Reads a roadmap file for `model`.
 pub fn load_roadmap(model: &RobotModel, path: &Path) -> Result<Roadmap, Failure> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("{}: cannot read the roadmap", path.display()))
-        .map_err(Failure::input)?;
+    let text = read_text(path, FileKind::Roadmap).map_err(|e| {
+        Failure::input(anyhow!(
+            "{}: cannot read the roadmap: {e}; give a file written by `rbrps roadmap build --out FILE`",
+            path.display()
+        ))
+    })?;
     from_json(&text, &model.hash()).map_err(|e| {
         let hint = match e {
             RoadmapFileError::Outdated { .. } => {
@@ -200,11 +204,20 @@ fn poses(model: &RobotModel, args: &PlanArgs) -> Result<(Pose, Pose), Failure> {
 pub fn run(cli: &Cli, model: &RobotModel, args: &PlanArgs) -> CliResult {
     let (from, to) = poses(model, args)?;
     let maneuver = args.maneuver.options()?;
+    let recording = default_recording(args);
+    recording.check()?;
+    Files::new()
+        .input("--urdf", cli.urdf.as_deref())
+        .input("--roadmap", args.roadmap.as_deref())
+        .input("--rig", args.objective.rig.as_deref())
+        .output("--out", Some(&args.out))
+        .output("--record", recording.record.as_deref())
+        .check()?;
     let query_opts = args.objective.apply(model, QueryOptions { maneuver, ..Default::default() })?;
-    args.recording.check()?;
-    check_output("--out", &args.out)?;
     if args.roadmap.is_none() {
-        check_samples(args.samples)?;
+        let larger = "for a larger roadmap build one with `rbrps roadmap build --neighbours k=10 --samples N \
+                      --out FILE` and give it with --roadmap FILE";
+        check_samples(args.samples, Neighbours::All, larger)?;
     }
     let roadmap = match &args.roadmap {
         Some(path) => load_roadmap(model, path)?,
@@ -224,25 +237,27 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &PlanArgs) -> CliResult {
         Err(e) => {
             if cli.json {
                 let json = PlanJson { found: false, plan: None, cost: None, out: None, recording: None };
-                emit(true, &json, String::new);
+                emit(true, &json, String::new)?;
             }
             return Err(Failure::task(e));
         }
     };
     let plan = Plan::from_route(model, &from, &to, &route);
     if !route.floor_met {
-        eprintln!(
+        note(format_args!(
             "warning: no plan keeps every maneuver's margin at {} (--min-margin); this one keeps {:.4}, the \
              largest any plan through the roadmap keeps",
             query_opts.min_margin,
             route.margin_floor.unwrap_or(0.0)
-        );
+        ));
     }
+    // Recorded after planning (the planner never waits on the viewer or the file), to a temporary file that
+    // is moved into place only once the plan is written: a failing command leaves neither.
+    let recording = record(model, &recording, &roadmap, &route, &plan)?;
     rbrps::fsutil::write_atomic(&args.out, plan.to_json().as_bytes())
         .with_context(|| format!("cannot write the plan to {}", args.out.display()))
-        .map_err(Failure::input)?;
-    // Recorded after planning: the planner never waits on the viewer or the file.
-    let recording = record(model, &default_recording(args), &roadmap, &route, &plan)?;
+        .map_err(Failure::task)?;
+    let recording = recording.map(Finished::commit).transpose()?.flatten();
     let json = PlanJson {
         found: true,
         cost: Some(plan.cost),
@@ -250,8 +265,7 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &PlanArgs) -> CliResult {
         plan: Some(plan),
         recording: recording.map(|p| p.display().to_string()),
     };
-    emit(cli.json, &json, || text(&json));
-    Ok(())
+    emit(cli.json, &json, || text(&json))
 }
 
 /// Logs the robot, the roadmap with the route, and the plan played back.
@@ -261,7 +275,7 @@ fn record(
     roadmap: &Roadmap,
     route: &Route,
     plan: &Plan,
-) -> Result<Option<PathBuf>, Failure> {
+) -> Result<Option<Finished>, Failure> {
     let Some(recorder) = args.open("rbrps plan", viz::plan_blueprint())? else { return Ok(None) };
     let rec = &recorder.rec;
     let trajectory = viz::simulate(model, plan).map_err(Failure::task)?;
@@ -275,7 +289,7 @@ fn record(
         GridSpec { centre: [h.x, h.y], half_width: 0.1, z: s[2], rpy: [s[3], s[4], s[5]], resolution: 61 };
     let maps = viz::singularity_maps(model, &spec, &LockedPair::ALL);
     viz::log_singularity_maps(rec, model, &[(spec, maps)]).map_err(Failure::task)?;
-    recorder.finish()
+    recorder.finish().map(Some)
 }
 
 fn text(j: &PlanJson) -> String {

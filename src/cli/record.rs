@@ -1,15 +1,25 @@
 //! Where a recording goes: `--record FILE.rrd` (written atomically: a temporary file beside it, renamed once
-//! the stream is flushed and its footer written), `--spawn` (a new Rerun viewer; needs `rerun` on PATH),
-//! `--connect [URL]` (a running viewer). Any combination; with none, nothing is recorded.
-//! The stream is opened only after the planning is done, so the planner never waits on a viewer.
+//! the stream is flushed and its footer written, and only when the command's other outputs are written
+//! too), `--spawn` (a new Rerun viewer; needs `rerun` on PATH), `--connect [URL]` (a running viewer). Any
+//! combination; with none, nothing is recorded.
+//!
+//! The stream is opened only after the planning is done, so the planner never waits on a viewer. A viewer
+//! is a convenience: one that cannot be started or does not answer within `--viewer-wait-ms` gets one
+//! warning and the command goes on without it, and one that stops reading never holds the command up
+//! ([`super::viewer`]).
 
 use super::Failure;
-use super::args::{check_output, parent};
+use super::args::bounded;
+use super::files::parent;
+use super::output::note;
+use super::viewer;
 use anyhow::{Context, anyhow};
 use rbrps::viz::Layout;
 use rerun::RecordingStream;
-use rerun::sink::{FileSink, GrpcSink, LogSink};
+use rerun::external::re_uri::ProxyUri;
+use rerun::sink::{FileSink, LogSink};
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 #[derive(Debug, Clone, clap::Args)]
 pub struct RecordArgs {
@@ -22,6 +32,10 @@ pub struct RecordArgs {
     /// Also stream the recording to a running Rerun viewer [default URL: rerun+http://127.0.0.1:9876/proxy].
     #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = rerun::DEFAULT_CONNECT_URL)]
     pub connect: Option<String>,
+    /// How long to wait for the viewer of --spawn or --connect to answer before going on without it, ms
+    /// (100..=10000).
+    #[arg(long, value_name = "MS", default_value_t = 2000)]
+    pub viewer_wait_ms: u64,
 }
 
 /// An open recording: the stream, and the temporary file to rename when it is finished.
@@ -30,65 +44,80 @@ pub struct Recorder {
     file: Option<(PathBuf, PathBuf)>,
 }
 
+/// A finished recording whose file is still under its temporary name: [`Finished::commit`] moves it into
+/// place; dropped without that, the temporary file is removed.
+pub struct Finished {
+    file: Option<(PathBuf, PathBuf)>,
+}
+
 impl RecordArgs {
     pub fn wanted(&self) -> bool {
         self.record.is_some() || self.spawn || self.connect.is_some()
     }
 
-    /// Checks the options before any work is done: the file's directory exists, the URL parses.
+    /// Checks the options before any work is done: the URL parses, the wait is within bounds. (The file is
+    /// checked with the command's other files, [`super::files::Files`].)
     pub fn check(&self) -> Result<(), Failure> {
-        if let Some(path) = &self.record {
-            check_output("--record", path)?;
-        }
+        bounded("--viewer-wait-ms", self.viewer_wait_ms, 100..=10_000, " ms").map_err(Failure::input)?;
         if let Some(url) = &self.connect {
-            url.parse::<rerun::external::re_uri::ProxyUri>()
-                .map_err(|e| Failure::input(anyhow!("--connect {url}: {e}")))?;
+            proxy_uri(url)?;
         }
         Ok(())
     }
 
-    /// Opens the stream with `layout` as its active blueprint; `None` when no recording was asked for.
+    /// Opens the stream with `layout` as its active blueprint; `None` when no recording was asked for, or
+    /// when only viewers were and none answered.
     pub fn open(&self, app: &'static str, layout: Layout) -> Result<Option<Recorder>, Failure> {
         if !self.wanted() {
             return Ok(None);
         }
         self.check()?;
+        let wait = Duration::from_millis(self.viewer_wait_ms);
         let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
         let mut file = None;
         if let Some(path) = &self.record {
             let tmp = temp_path(path);
             let sink = FileSink::new(&tmp)
                 .with_context(|| format!("--record {}: cannot create the file", path.display()))
-                .map_err(Failure::input)?;
+                .map_err(Failure::task)?;
             sinks.push(Box::new(sink));
             file = Some((tmp, path.clone()));
         }
         if self.spawn {
-            let spawned = rerun::spawn(&rerun::SpawnOptions::default()).map_err(|e| {
-                // Rerun's message is a page of install hints; its first sentence says what is wrong.
-                let text = e.to_string();
-                let first = text.split_once('.').map_or(text.as_str(), |(a, _)| a).trim().to_string();
-                Failure::task(anyhow!(
-                    "--spawn: cannot start a Rerun viewer: {first} (pip install rerun-sdk==0.36.3)"
-                ))
-            })?;
-            sinks.push(grpc(&format!("rerun+http://127.0.0.1:{}/proxy", spawned.port))?);
+            match rerun::spawn(&rerun::SpawnOptions::default()) {
+                Ok(spawned) => {
+                    let url = format!("rerun+http://127.0.0.1:{}/proxy", spawned.port);
+                    sinks.extend(viewer::connect("--spawn", &proxy_uri(&url)?, wait));
+                }
+                Err(e) => {
+                    // Rerun's message is a page of install hints; its first sentence says what is wrong.
+                    let text = e.to_string();
+                    let first = text.split_once('.').map_or(text.as_str(), |(a, _)| a).trim().to_string();
+                    note(format_args!(
+                        "warning: --spawn: cannot start a Rerun viewer ({first}); going on without it \
+                         (pip install rerun-sdk==0.36.3 puts `rerun` on PATH)"
+                    ));
+                }
+            }
         }
         if let Some(url) = &self.connect {
-            sinks.push(grpc(url)?);
+            sinks.extend(viewer::connect("--connect", &proxy_uri(url)?, wait));
+        }
+        if sinks.is_empty() {
+            return Ok(None);
         }
         let rec = rerun::RecordingStreamBuilder::new(app)
             .set_sinks(sinks)
             .context("cannot open the recording")
             .map_err(Failure::task)?;
-        layout.send(&rec).context("cannot send the blueprint").map_err(Failure::task)?;
-        Ok(Some(Recorder { rec, file }))
+        let recorder = Recorder { rec, file };
+        layout.send(&recorder.rec).context("cannot send the blueprint").map_err(Failure::task)?;
+        Ok(Some(recorder))
     }
 }
 
-fn grpc(url: &str) -> Result<Box<dyn LogSink>, Failure> {
-    let uri = url.parse().map_err(|e| Failure::input(anyhow!("--connect {url}: {e}")))?;
-    Ok(Box::new(GrpcSink::new(uri)))
+fn proxy_uri(url: &str) -> Result<ProxyUri, Failure> {
+    url.parse::<ProxyUri>().map_err(|e| Failure::input(anyhow!("--connect {url}: {e}")))
 }
 
 fn temp_path(path: &Path) -> PathBuf {
@@ -97,22 +126,50 @@ fn temp_path(path: &Path) -> PathBuf {
 }
 
 impl Recorder {
-    /// Flushes every sink, writes the file's footer and moves the file into place.
-    pub fn finish(self) -> Result<Option<PathBuf>, Failure> {
-        let Recorder { rec, file } = self;
-        let flushed = rec.flush_with_timeout(std::time::Duration::from_secs(60));
-        drop(rec);
-        let Some((tmp, target)) = file else { return Ok(None) };
-        if let Err(e) = flushed {
-            let _ = std::fs::remove_file(&tmp);
+    /// Flushes every sink and writes the file's footer; the file keeps its temporary name until
+    /// [`Finished::commit`].
+    pub fn finish(mut self) -> Result<Finished, Failure> {
+        let file = self.file.take();
+        let flushed = self.rec.flush_with_timeout(Duration::from_secs(60));
+        drop(self);
+        let finished = Finished { file };
+        if let (Err(e), Some((_, target))) = (flushed, &finished.file) {
             return Err(Failure::task(anyhow!(
                 "--record {}: cannot flush the recording: {e}",
                 target.display()
             )));
         }
+        Ok(finished)
+    }
+}
+
+impl Drop for Recorder {
+    /// A recording abandoned on an error path leaves no temporary file behind.
+    fn drop(&mut self) {
+        if let Some((tmp, _)) = self.file.take() {
+            let _ = std::fs::remove_file(tmp);
+        }
+    }
+}
+
+impl Finished {
+    /// Moves the file into place; its path, or `None` when no file was recorded.
+    pub fn commit(mut self) -> Result<Option<PathBuf>, Failure> {
+        let Some((tmp, target)) = self.file.take() else { return Ok(None) };
         std::fs::rename(&tmp, &target)
             .with_context(|| format!("--record {}: cannot move the recording into place", target.display()))
-            .map_err(Failure::task)?;
+            .map_err(|e| {
+                let _ = std::fs::remove_file(&tmp);
+                Failure::task(e)
+            })?;
         Ok(Some(target))
+    }
+}
+
+impl Drop for Finished {
+    fn drop(&mut self) {
+        if let Some((tmp, _)) = self.file.take() {
+            let _ = std::fs::remove_file(tmp);
+        }
     }
 }

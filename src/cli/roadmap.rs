@@ -1,9 +1,10 @@
 //! `rbrps roadmap build`: Algorithm 2 with Table II at the end.
 
-use super::args::check_output;
+use super::args::bounded;
+use super::files::Files;
 use super::maneuver::ManeuverArgs;
 use super::output::emit;
-use super::record::RecordArgs;
+use super::record::{Finished, RecordArgs};
 use super::{Cli, CliResult, Failure};
 use anyhow::{Context, anyhow};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -46,7 +47,7 @@ pub struct BuildArgs {
 impl BuildArgs {
     pub fn options(&self, model: &RobotModel) -> Result<BuildOptions, Failure> {
         let neighbours = parse_neighbours(&self.neighbours)?;
-        check_samples(self.samples)?;
+        check_samples(self.samples, neighbours, "give --neighbours k=10 for a larger roadmap")?;
         Ok(BuildOptions {
             samples: self.samples,
             seed: self.seed,
@@ -58,22 +59,40 @@ impl BuildArgs {
     }
 }
 
-/// A roadmap needs two samples to connect.
-pub fn check_samples(samples: usize) -> Result<(), Failure> {
+/// The most samples a roadmap may have: 100,000 with k nearest neighbours (minutes on two cores), 2,000 when
+/// every pair is tried (two million connections).
+pub const MAX_SAMPLES: usize = 100_000;
+pub const MAX_SAMPLES_ALL_PAIRS: usize = 2_000;
+/// The most nearest neighbours per node (`--neighbours k=N`).
+pub const MAX_NEAREST: usize = 1_000;
+
+/// A roadmap needs two samples to connect, and a size that finishes. `larger` says how to get a larger one.
+pub fn check_samples(samples: usize, neighbours: Neighbours, larger: &str) -> Result<(), Failure> {
     if samples < 2 {
         return Err(Failure::input(anyhow!("--samples: {samples} is too few (at least 2)")));
     }
+    if neighbours == Neighbours::All && samples > MAX_SAMPLES_ALL_PAIRS {
+        return Err(Failure::input(anyhow!(
+            "--samples: {samples} is too many when every pair is tried (at most {MAX_SAMPLES_ALL_PAIRS}); \
+             {larger} (up to {MAX_SAMPLES} samples)"
+        )));
+    }
+    bounded("--samples", samples, 2..=MAX_SAMPLES, "").map_err(Failure::input)?;
     Ok(())
 }
 
 fn parse_neighbours(text: &str) -> Result<Neighbours, Failure> {
-    let bad =
-        || Failure::input(anyhow!("--neighbours: '{text}' is not all, k=N (N ≥ 1) or r=D (D > 0, metres)"));
+    let bad = || {
+        Failure::input(anyhow!(
+            "--neighbours: '{text}' is not all, k=N (N from 1 to {MAX_NEAREST}) or r=D (D > 0, metres)"
+        ))
+    };
     if text == "all" {
         return Ok(Neighbours::All);
     }
     if let Some(k) = text.strip_prefix("k=") {
-        return k.parse::<usize>().ok().filter(|k| *k >= 1).map(Neighbours::Nearest).ok_or_else(bad);
+        let k = k.parse::<usize>().ok().filter(|k| (1..=MAX_NEAREST).contains(k));
+        return k.map(Neighbours::Nearest).ok_or_else(bad);
     }
     if let Some(r) = text.strip_prefix("r=") {
         return r
@@ -107,7 +126,7 @@ pub fn build_with_progress(model: &RobotModel, opts: &BuildOptions) -> Result<Ro
 pub fn save(roadmap: &Roadmap, path: &Path) -> Result<(), Failure> {
     rbrps::fsutil::write_atomic(path, to_json(roadmap).as_bytes())
         .with_context(|| format!("cannot write the roadmap to {}", path.display()))
-        .map_err(Failure::input)
+        .map_err(Failure::task)
 }
 
 #[derive(Serialize)]
@@ -122,30 +141,34 @@ struct BuildJson {
 }
 
 /// Logs the roadmap and its samples (after the build: it never waits on the viewer).
-fn record(model: &RobotModel, args: &RecordArgs, roadmap: &Roadmap) -> Result<Option<PathBuf>, Failure> {
+fn record(model: &RobotModel, args: &RecordArgs, roadmap: &Roadmap) -> Result<Option<Finished>, Failure> {
     let Some(recorder) = args.open("rbrps roadmap", rbrps::viz::roadmap_blueprint())? else {
         return Ok(None);
     };
     rbrps::viz::log_robot(&recorder.rec, model).map_err(Failure::task)?;
     rbrps::viz::log_pose(&recorder.rec, model, &model.home).map_err(Failure::task)?;
     rbrps::viz::log_roadmap(&recorder.rec, model, roadmap, None).map_err(Failure::task)?;
-    recorder.finish()
+    recorder.finish().map(Some)
 }
 
 pub fn run(cli: &Cli, model: &RobotModel, cmd: &RoadmapCmd) -> CliResult {
     let RoadmapCmd::Build(args) = cmd;
     let opts = args.options(model)?;
     args.recording.check()?;
-    if let Some(out) = &args.out {
-        check_output("--out", out)?;
-    }
+    Files::new()
+        .input("--urdf", cli.urdf.as_deref())
+        .output("--out", args.out.as_deref())
+        .output("--record", args.recording.record.as_deref())
+        .check()?;
     let started = std::time::Instant::now();
     let roadmap = build_with_progress(model, &opts)?;
     let elapsed = started.elapsed().as_secs_f64();
+    // The recording first (to its temporary file): a failure there leaves no roadmap file either.
+    let recording = record(model, &args.recording, &roadmap)?;
     if let Some(out) = &args.out {
         save(&roadmap, out)?;
     }
-    let recording = record(model, &args.recording, &roadmap)?;
+    let recording = recording.map(Finished::commit).transpose()?.flatten();
     let json = BuildJson {
         stats: roadmap.stats,
         nodes: roadmap.nodes.len(),
@@ -163,8 +186,7 @@ pub fn run(cli: &Cli, model: &RobotModel, cmd: &RoadmapCmd) -> CliResult {
             let _ = writeln!(s, "recording written to {r}");
         }
         s
-    });
-    Ok(())
+    })
 }
 
 /// Table II of the paper, as text.

@@ -77,6 +77,5 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &SingularityArgs) -> CliResult {
             );
         }
         t
-    });
-    Ok(())
+    })
 }

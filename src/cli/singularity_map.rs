@@ -2,6 +2,7 @@
 //! [--sweep z|yaw=FROM:TO:N] --record FILE.rrd`: heatmaps of the singularity margin over an x–y grid of platform positions, one per
 //! locked pair, with one shared colour range (see `rbrps::viz::heatmap`).
 
+use super::files::Files;
 use super::fk::parse_pair;
 use super::output::emit;
 use super::record::RecordArgs;
@@ -24,7 +25,7 @@ pub struct SingularityMapArgs {
     /// Platform orientation roll,pitch,yaw (rad).
     #[arg(long, value_name = "R,P,Y", allow_hyphen_values = true, default_value = "0,0,0")]
     pub orientation: String,
-    /// Cells per side of the grid.
+    /// Cells per side of the grid (2..=1000; cells × slices at most 4,000,000).
     #[arg(long, default_value_t = 121)]
     pub resolution: usize,
     /// Half-width of the grid around the home x, y (m).
@@ -38,7 +39,7 @@ pub struct SingularityMapArgs {
     pub recording: RecordArgs,
 }
 
-#[derive(Serialize)]
+#[derive(Serialize, Clone)]
 struct PairJson {
     locked: [usize; 2],
     /// Smallest and largest margin over the reachable cells (null when none is reachable).
@@ -70,6 +71,10 @@ struct MapJson {
     recording: Option<String>,
 }
 
+/// The most cells of a map, summed over the slices of a sweep (1000 × 1000 × 4, or 141 × 141 × 200): about
+/// a minute and a half on two cores for the six pairs; the slices are computed and logged one at a time.
+pub const MAX_CELLS: usize = 4_000_000;
+
 /// The slices of `--sweep` (or the one slice `spec`).
 fn slices(spec: &GridSpec, sweep: Option<&str>) -> Result<Vec<GridSpec>, Failure> {
     let Some(text) = sweep else { return Ok(vec![*spec]) };
@@ -80,8 +85,19 @@ fn slices(spec: &GridSpec, sweep: Option<&str>) -> Result<Vec<GridSpec>, Failure
     let [from, to, n] = parts.as_slice() else { return Err(bad()) };
     let (from, to): (f64, f64) = (from.parse().map_err(|_| bad())?, to.parse().map_err(|_| bad())?);
     let n: usize = n.parse().map_err(|_| bad())?;
-    if !(from.is_finite() && to.is_finite() && (2..=200).contains(&n)) {
+    let within = |v: f64| v.is_finite() && v.abs() <= super::args::POSE_LIMITS[0];
+    if !(within(from) && within(to) && (2..=200).contains(&n)) {
         return Err(bad());
+    }
+    let cells = spec.resolution * spec.resolution;
+    if cells * n > MAX_CELLS {
+        return Err(Failure::input(anyhow!(
+            "--sweep: {n} slices of {r} × {r} cells are {} cells, more than {MAX_CELLS}; give fewer slices \
+             (at most {}) or a lower --resolution",
+            cells * n,
+            MAX_CELLS / cells,
+            r = spec.resolution
+        )));
     }
     let at = |k: usize| from + (to - from) * k as f64 / (n - 1) as f64;
     match what {
@@ -104,9 +120,19 @@ fn spec(model: &RobotModel, args: &SingularityMapArgs) -> Result<GridSpec, Failu
     if !(args.extent.is_finite() && args.extent > 0.0) {
         return Err(Failure::input(anyhow!("--extent: {} is not a positive length (m)", args.extent)));
     }
+    if args.extent > 10.0 {
+        return Err(Failure::input(anyhow!("--extent: {} m is more than 10 m around home", args.extent)));
+    }
     let z = args.z.unwrap_or(model.home.translation.z);
     if !z.is_finite() {
         return Err(Failure::input(anyhow!("--z: {z} is not a finite height (m)")));
+    }
+    let limit = super::args::POSE_LIMITS[0];
+    if z.abs() > limit || rpy.iter().any(|a| a.abs() > super::args::POSE_LIMITS[1]) {
+        return Err(Failure::input(anyhow!(
+            "--z or --orientation out of range: heights within ±{limit} m, angles within ±{} rad",
+            super::args::POSE_LIMITS[1]
+        )));
     }
     let h = model.home.translation;
     Ok(GridSpec { centre: [h.x, h.y], half_width: args.extent, z, rpy, resolution: args.resolution })
@@ -129,41 +155,45 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &SingularityMapArgs) -> CliResul
     let spec = spec(model, args)?;
     let specs = slices(&spec, args.sweep.as_deref())?;
     args.recording.check()?;
-    let computed: Vec<(GridSpec, Vec<viz::SingularityMap>)> =
-        specs.iter().map(|s| (*s, viz::singularity_maps(model, s, &pairs))).collect();
-    let blueprint = viz::singularity_blueprint(&pairs, computed.len() > 1);
-    let recording = match args.recording.open("rbrps singularity-map", blueprint)? {
+    Files::new()
+        .input("--urdf", cli.urdf.as_deref())
+        .output("--record", args.recording.record.as_deref())
+        .check()?;
+    let sweep = specs.len() > 1;
+    let recorder = args.recording.open("rbrps singularity-map", viz::singularity_blueprint(&pairs, sweep))?;
+    let mut log = viz::MapLog::new(sweep);
+    // One slice at a time: computed, logged, summed up, dropped.
+    let mut summaries = Vec::with_capacity(specs.len());
+    let mut reachable_cells = 0;
+    for s in &specs {
+        let maps = viz::singularity_maps(model, s, &pairs);
+        if let Some(r) = &recorder {
+            log.slice(&r.rec, model, s, &maps).map_err(Failure::task)?;
+        }
+        if summaries.is_empty() {
+            reachable_cells = maps.first().map_or(0, |m| m.values.iter().flatten().count());
+        }
+        summaries.push(SliceJson { z: s.z, orientation: s.rpy, pairs: maps.iter().map(summary).collect() });
+    }
+    let recording = match recorder {
         Some(r) => {
-            viz::log_singularity_maps(&r.rec, model, &computed).map_err(Failure::task)?;
-            r.finish()?
+            log.finish(&r.rec).map_err(Failure::task)?;
+            r.finish()?.commit()?
         }
         None => None,
     };
-    let maps = &computed[0].1;
-    let first = computed[0].0;
+    let first = &summaries[0];
     let json = MapJson {
         z: first.z,
-        orientation: first.rpy,
+        orientation: first.orientation,
         resolution: spec.resolution,
         extent: spec.half_width,
-        reachable_cells: maps.first().map_or(0, |m| m.values.iter().flatten().count()),
-        pairs: maps.iter().map(summary).collect(),
-        slices: if computed.len() > 1 {
-            computed
-                .iter()
-                .map(|(s, m)| SliceJson {
-                    z: s.z,
-                    orientation: s.rpy,
-                    pairs: m.iter().map(summary).collect(),
-                })
-                .collect()
-        } else {
-            Vec::new()
-        },
+        reachable_cells,
+        pairs: first.pairs.clone(),
+        slices: if sweep { summaries } else { Vec::new() },
         recording: recording.map(|p| p.display().to_string()),
     };
-    emit(cli.json, &json, || text(&json));
-    Ok(())
+    emit(cli.json, &json, || text(&json))
 }
 
 fn text(j: &MapJson) -> String {

@@ -42,10 +42,13 @@ impl IpcSettings {
         }
         let mut config = Config::default();
         if let Some(prefix) = &self.prefix {
-            config.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| IpcError::Setting {
+            config.global.prefix = FileName::new(prefix.as_bytes()).map_err(|_| IpcError::Setting {
                 what: "prefix",
                 value: prefix.clone(),
-                message: format!("{e:?}"),
+                message: "it starts every iceoryx2 file name, so it must be one: 1 to 255 bytes, not '.' or \
+                          '..', without '/', '\\', '<', '>', '\"', '|', '?', '*' or control characters \
+                          (e.g. rbrps_test_)"
+                    .into(),
             })?;
         }
         if let Some(root) = &self.root {
@@ -59,10 +62,12 @@ impl IpcSettings {
                 value: text.clone(),
                 message: e.to_string(),
             })?;
-            let path = Path::new(text.as_bytes()).map_err(|e| IpcError::Setting {
+            let path = Path::new(text.as_bytes()).map_err(|_| IpcError::Setting {
                 what: "root path",
                 value: text.clone(),
-                message: format!("{e:?}"),
+                message: "give a directory path in UTF-8 without '\\', '<', '>', '\"', '|', '?', '*' or \
+                          control characters"
+                    .into(),
             })?;
             config.global.set_root_path(&path);
         }

@@ -7,6 +7,7 @@
 
 mod error;
 pub mod urdf;
+mod xml;
 
 pub use error::{ModelError, ModelErrorKind};
 
@@ -114,7 +115,7 @@ impl RobotModel {
     pub fn from_urdf_file(path: impl AsRef<std::path::Path>) -> Result<Self, ModelError> {
         let path = path.as_ref();
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path)
+        let text = crate::fsutil::read_text(path, crate::fsutil::FileKind::Urdf)
             .map_err(|e| ModelError { source_name: name.clone(), kind: ModelErrorKind::Io(e.to_string()) })?;
         Self::from_urdf_str(&text, &name)
     }

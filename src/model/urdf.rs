@@ -37,6 +37,7 @@ pub struct Extension {
 
 /// Parses the URDF text and its `<rbrps>` element, then converts.
 pub fn model_from_urdf(text: &str) -> Result<RobotModel, ModelErrorKind> {
+    super::xml::check_shape(text).map_err(ModelErrorKind::Urdf)?;
     let robot =
         urdf_rs::read_from_string(text).map_err(|e| ModelErrorKind::Urdf(one_line(&e.to_string())))?;
     let ext = Extension::parse(text)?;
@@ -53,14 +54,28 @@ impl Extension {
     /// Reads the `<rbrps version="1" platform=… home=…>` element and its four `<leg …/>` children.
     pub fn parse(text: &str) -> Result<Self, ModelErrorKind> {
         let ext_err = |m: String| ModelErrorKind::Extension(m);
-        let doc = roxmltree::Document::parse(text).map_err(|e| ModelErrorKind::Urdf(e.to_string()))?;
-        let node = doc.root_element().children().find(|n| n.has_tag_name("rbrps")).ok_or_else(|| {
+        let options = roxmltree::ParsingOptions {
+            nodes_limit: 4 * super::xml::MAX_ELEMENTS as u32,
+            ..Default::default()
+        };
+        let doc = roxmltree::Document::parse_with_options(text, options)
+            .map_err(|e| ModelErrorKind::Urdf(e.to_string()))?;
+        let root = doc.root_element();
+        if !root.has_tag_name("robot") {
+            let found = root.tag_name().name();
+            return Err(ModelErrorKind::Urdf(format!("the root element is <{found}>, not <robot>")));
+        }
+        let mut found = root.children().filter(|n| n.has_tag_name("rbrps"));
+        let node = found.next().ok_or_else(|| {
             ext_err(
                 "no <rbrps> element: rbrps needs it to know the lockable joints, the loop closures and the \
                      cone limits (see the README, 'URDF conventions')"
                     .into(),
             )
         })?;
+        if found.next().is_some() {
+            return Err(ext_err("there are two <rbrps> elements; keep one".into()));
+        }
         match node.attribute("version") {
             Some("1") => {}
             Some(v) => {

@@ -9,6 +9,9 @@ use crate::model::RobotModel;
 use crate::roadmap::Route;
 use serde::{Deserialize, Serialize};
 
+mod validate;
+pub use validate::{MAX_PLAN_SECONDS, MAX_STEP_SECONDS};
+
 /// The `format` key of a plan file.
 pub const FORMAT: &str = "rbrps-plan/1";
 
@@ -126,6 +129,10 @@ pub enum PlanError {
     Foreign(String),
     #[error("step {step}: {problem}")]
     BadStep { step: usize, problem: String },
+    #[error("start: {0}")]
+    BadStart(String),
+    #[error("{0}")]
+    BadPlan(String),
 }
 
 impl Plan {

@@ -70,30 +70,59 @@ pub fn log_singularity_maps(
     model: &RobotModel,
     slices: &[(GridSpec, Vec<SingularityMap>)],
 ) -> Result<(), VizError> {
-    let threshold = PathOptions::default().singular_threshold;
-    let all = slices.iter().flat_map(|(_, maps)| maps.iter().flat_map(|m| m.values.iter().flatten()));
-    let max = all.fold(0.0f64, |a, b| a.max(*b));
-    let top = if max > 0.0 { max } else { 1.0 };
-    let sweep = slices.len() > 1;
-    for (k, (spec, maps)) in slices.iter().enumerate() {
-        if sweep {
-            rec.set_time_sequence(SLICE, k as i64);
+    let mut log = MapLog::new(slices.len() > 1);
+    for (spec, maps) in slices {
+        log.slice(rec, model, spec, maps)?;
+    }
+    log.finish(rec)
+}
+
+/// Logs the slices of a sweep one at a time, as they are computed, so that memory holds one slice whatever
+/// the number of slices. What depends on every slice — the value range shared by all the maps, and the
+/// description — is logged static at the end: a static `depth_range` holds for every slice of the timeline.
+#[derive(Debug, Clone)]
+pub struct MapLog {
+    sweep: bool,
+    slices: usize,
+    top: f64,
+    first: Option<GridSpec>,
+    last: Option<GridSpec>,
+    entities: Vec<String>,
+}
+
+impl MapLog {
+    /// `sweep`: the slices go on the `slice` timeline (else the one slice is static).
+    pub fn new(sweep: bool) -> Self {
+        Self { sweep, slices: 0, top: 0.0, first: None, last: None, entities: Vec::new() }
+    }
+
+    /// Logs the next slice: its heatmaps, overlays and home markers.
+    pub fn slice(
+        &mut self,
+        rec: &RecordingStream,
+        model: &RobotModel,
+        spec: &GridSpec,
+        maps: &[SingularityMap],
+    ) -> Result<(), VizError> {
+        let threshold = PathOptions::default().singular_threshold;
+        if self.sweep {
+            rec.set_time_sequence(SLICE, self.slices as i64);
         }
         let log = |path: String, what: &dyn rerun::AsComponents| {
-            if sweep { rec.log(path, what) } else { rec.log_static(path, what) }
+            if self.sweep { rec.log(path, what) } else { rec.log_static(path, what) }
         };
+        let n = spec.resolution as u32;
         for map in maps {
             let [i, j] = map.pair.one_based();
             let base = format!("singularity/pair_{i}{j}");
+            self.top = map.values.iter().flatten().fold(self.top, |a, b| a.max(*b));
             let bytes: Vec<u8> =
                 map.values.iter().flat_map(|v| (v.unwrap_or(0.0) as f32).to_le_bytes()).collect();
-            let n = spec.resolution as u32;
             log(
                 format!("{base}/inv_cond"),
                 &DepthImage::from_data_type_and_bytes(bytes, [n, n], ChannelDatatype::F32)
                     .with_meter(1.0)
-                    .with_colormap(Colormap::Viridis)
-                    .with_depth_range([0.0, top]),
+                    .with_colormap(Colormap::Viridis),
             )?;
             log(format!("{base}/singular"), &overlay(map, threshold, n))?;
             let home = home_pixel(model, spec);
@@ -104,11 +133,30 @@ pub fn log_singularity_maps(
                     .with_colors([colors::START])
                     .with_labels(["home x,y"]),
             )?;
+            if self.slices == 0 {
+                self.entities.push(format!("{base}/inv_cond"));
+            }
         }
-        log("singularity/info".into(), &TextDocument::from_markdown(describe(spec, top, threshold, sweep)))?;
+        rec.reset_time();
+        self.first.get_or_insert(*spec);
+        self.last = Some(*spec);
+        self.slices += 1;
+        Ok(())
     }
-    rec.reset_time();
-    Ok(())
+
+    /// Logs the shared value range of every map and the description, static.
+    pub fn finish(self, rec: &RecordingStream) -> Result<(), VizError> {
+        let Some(first) = self.first else { return Ok(()) };
+        let top = if self.top > 0.0 { self.top } else { 1.0 };
+        for path in &self.entities {
+            rec.log_static(path.as_str(), &DepthImage::update_fields().with_depth_range([0.0, top]))?;
+        }
+        let threshold = PathOptions::default().singular_threshold;
+        let last = self.last.unwrap_or(first);
+        let text = describe(&first, &last, self.slices, top, threshold);
+        rec.log_static("singularity/info", &TextDocument::from_markdown(text))?;
+        Ok(())
+    }
 }
 
 /// Red where the margin is below `threshold`, grey where the pose is out of reach, transparent elsewhere.
@@ -133,7 +181,7 @@ fn home_pixel(model: &RobotModel, spec: &GridSpec) -> [f32; 2] {
     [col as f32, row as f32]
 }
 
-fn describe(spec: &GridSpec, top: f64, threshold: f64, sweep: bool) -> String {
+fn describe(spec: &GridSpec, last: &GridSpec, slices: usize, top: f64, threshold: f64) -> String {
     let mut text = format!(
         "# Singularity margin by locked pair\n\n\
          Each map is the inverse condition number `inv_cond` of the line matrix (SPEC §2; 0 = singular, \
@@ -156,8 +204,13 @@ fn describe(spec: &GridSpec, top: f64, threshold: f64, sweep: bool) -> String {
         spec.resolution,
         top,
     );
-    if sweep {
-        text.push_str("\nA sweep: scrub the `slice` timeline to move through the slices (the range is shared by all).\n");
+    if slices > 1 {
+        text.push_str(&format!(
+            "\nA sweep of {slices} slices, the first as above, the last at z = {:.3} m and roll, pitch, yaw = \
+             {:.3}, {:.3}, {:.3} rad: scrub the `slice` timeline to move through them (the range is shared by \
+             all).\n",
+            last.z, last.rpy[0], last.rpy[1], last.rpy[2]
+        ));
     }
     text
 }

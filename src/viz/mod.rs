@@ -25,7 +25,7 @@ mod series;
 mod trajectory;
 
 pub use blueprint::{Layout, execution_blueprint, plan_blueprint, roadmap_blueprint, singularity_blueprint};
-pub use heatmap::{GridSpec, SLICE, SingularityMap, log_singularity_maps, singularity_maps};
+pub use heatmap::{GridSpec, MapLog, SLICE, SingularityMap, log_singularity_maps, singularity_maps};
 pub use live::{LiveLog, Observation, ROBOT_RATE_HZ};
 pub use roadmap::{GRAPH_SCALE, log_roadmap};
 pub use robot::{log_plan, log_pose, log_robot};

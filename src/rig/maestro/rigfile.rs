@@ -509,9 +509,8 @@ impl RigFile {
     /// Reads and validates a rig file from disk.
     pub fn load(path: &std::path::Path) -> Result<RigFile, RigFileError> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| RigFileError {
-            source_name: name.clone(),
-            kind: RigFileErrorKind::Io(e.to_string()),
+        let text = crate::fsutil::read_text(path, crate::fsutil::FileKind::Rig).map_err(|e| {
+            RigFileError { source_name: name.clone(), kind: RigFileErrorKind::Io(e.to_string()) }
         })?;
         Self::from_toml_str(&text, &name)
     }
