@@ -187,18 +187,29 @@ fn an_argument_that_is_not_utf8_is_named_with_its_option() {
 fn outputs_are_checked_together_before_any_work_and_nothing_is_left_on_failure() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("r.json");
-    // An output onto a device or a pipe would be replaced by a regular file: refused, left as it was.
+    // An output onto a device or a pipe would be replaced by a regular file: refused, left as it was. The
+    // devices are made here (a copy of /dev/null's node, where the test may make one): a regression must
+    // never replace a device of the machine.
+    use nix::sys::stat::{Mode, SFlag, makedev, mknod};
+    use std::os::unix::fs::FileTypeExt;
     let fifo = dir.path().join("fifo");
-    nix::unistd::mkfifo(&fifo, nix::sys::stat::Mode::S_IRWXU).unwrap();
-    for target in ["/dev/null", s(&fifo)] {
+    nix::unistd::mkfifo(&fifo, Mode::S_IRWXU).unwrap();
+    let device = dir.path().join("null");
+    let mut targets = vec![fifo.clone()];
+    if mknod(&device, SFlag::S_IFCHR, Mode::S_IRUSR | Mode::S_IWUSR, makedev(1, 3)).is_ok() {
+        targets.push(device.clone());
+    }
+    for target in &targets {
         refused(
-            &["roadmap", "build", "--samples", "3", "--out", target],
+            &["roadmap", "build", "--samples", "3", "--out", s(target)],
             &["not a file; give the path of a regular file"],
         );
     }
-    use std::os::unix::fs::FileTypeExt;
-    assert!(std::fs::metadata("/dev/null").unwrap().file_type().is_char_device());
     assert!(std::fs::metadata(&fifo).unwrap().file_type().is_fifo());
+    if let Ok(m) = std::fs::metadata(&device) {
+        assert!(m.file_type().is_char_device());
+        std::fs::remove_file(&device).unwrap();
+    }
     // One output in a directory that cannot be written (/proc refuses even root): neither is written.
     for args in [
         vec!["plan", "--samples", "5", "--out", s(&out), "--record", "/proc/p.rrd"],

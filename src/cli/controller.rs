@@ -174,9 +174,10 @@ fn run_loop<R: Rig>(
 /// one prints anything or touches its rig (iceoryx2 would refuse the second state publisher too, but only
 /// after the start-up line).
 fn refuse_second_controller(ipc: &IpcSettings) -> CliResult {
+    // A running controller's state reaches a new subscriber with its next cycle (5 ms at the default rate).
     let mut probe = ExecutorOptions::new(ipc.clone());
-    probe.connect_timeout = Duration::ZERO;
-    probe.heartbeat_timeout = Duration::from_millis(200);
+    probe.connect_timeout = Duration::from_millis(300);
+    probe.heartbeat_timeout = Duration::from_secs(2);
     match Executor::connect(probe) {
         Ok(exec) => Err(Failure::task(anyhow!(
             "a controller for rig '{}' is already running (heartbeat {}): stop it first (Ctrl-C or SIGTERM \

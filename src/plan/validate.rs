@@ -16,11 +16,10 @@ pub const MAX_STEP_SECONDS: f64 = 3600.0;
 pub const MAX_PLAN_SECONDS: f64 = 24.0 * 3600.0;
 /// Largest difference, metres, between `start.lengths` and the inverse kinematics of `start.pose`.
 pub const START_TOLERANCE: f64 = 1e-6;
-/// How the drives are tracked: the planner's path check, with only a structural singularity floor (a plan
-/// made with a lower `--singular-threshold` is still the operator's choice) and an end tolerance that admits
-/// poses written with fewer digits than rbrps writes.
+/// How the drives are tracked: the planner's path check (its end tolerance, 1e-6), with only a structural
+/// singularity floor — a plan made with a lower `--singular-threshold` is still the operator's choice.
 fn tracking() -> PathOptions {
-    PathOptions { singular_threshold: 1e-3, end_tolerance: 1e-5, ..PathOptions::default() }
+    PathOptions { singular_threshold: 1e-3, ..PathOptions::default() }
 }
 
 impl Plan {
