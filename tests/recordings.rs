@@ -432,3 +432,60 @@ fn a_fault_on_the_servo_card_shows_in_the_execution_recording() {
     // On the card the pose is tracked by forward kinematics: the robot is drawn while it moves.
     assert!(rows(&engine, "time", "/robot/legs") > 5);
 }
+
+/// The value range every map of a sweep shares, as the viewer reads it on each slice (the range is logged
+/// once, static, after the slices were streamed one at a time).
+fn depth_ranges(engine: &QueryEngine<StorageEngine>, entity: &str) -> Vec<[f64; 2]> {
+    use rerun::Loggable as _;
+    use rerun::external::arrow::array::{Array as _, ListArray};
+    use rerun::external::re_chunk_store::ColumnDescriptor;
+    let query = QueryExpression {
+        filtered_index: Some(TimelineName::from("slice")),
+        view_contents: Some([(entity.into(), None)].into_iter().collect()),
+        ..Default::default()
+    };
+    let mut handle = engine.query(query);
+    let column = handle
+        .selected_contents()
+        .iter()
+        .position(|(_, d)| {
+            matches!(d, ColumnDescriptor::Component(c) if c.component.as_str() == "DepthImage:depth_range")
+        })
+        .unwrap_or_else(|| panic!("no depth range logged on {entity}"));
+    let mut out = Vec::new();
+    while let Some(row) = handle.next_row() {
+        let list = row[column].as_any().downcast_ref::<ListArray>().expect("a list column");
+        assert!(!list.is_null(0), "no depth range on a slice of {entity}");
+        let ranges = rerun::components::ValueRange::from_arrow(&list.value(0)).unwrap();
+        out.push(ranges[0].0.0);
+    }
+    out
+}
+
+#[test]
+fn a_sweep_streamed_slice_by_slice_keeps_one_value_range_for_every_map() {
+    let dir = tempfile::tempdir().unwrap();
+    let rrd = dir.path().join("sweep.rrd");
+    // Descending: the largest margin is on the last slice, logged after the first was written.
+    let args = ["singularity-map", "--resolution", "15", "--sweep", "z=0.31:0.29:5", "--json", "--record"];
+    let out = rbrps(&[&args[..], &[rrd.to_str().unwrap()]].concat());
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let slices = json["slices"].as_array().unwrap();
+    assert_eq!(slices.len(), 5);
+    let top = slices
+        .iter()
+        .flat_map(|s| s["pairs"].as_array().unwrap().iter().filter_map(|p| p["max"].as_f64()))
+        .fold(0.0f64, f64::max);
+    let first = slices[0]["pairs"].as_array().unwrap().iter().filter_map(|p| p["max"].as_f64());
+    assert!(first.fold(0.0f64, f64::max) < top, "the largest margin is not on the first slice: no test");
+    let (engine, _) = load(&rrd);
+    for pair in ["12", "13", "14", "23", "24", "34"] {
+        let ranges = depth_ranges(&engine, &format!("/singularity/pair_{pair}/inv_cond"));
+        assert_eq!(ranges.len(), 5, "pair {pair}");
+        for r in ranges {
+            assert_eq!(r[0], 0.0);
+            assert!((r[1] - top).abs() < 1e-6 * top, "pair {pair}: range {r:?}, the largest margin {top}");
+        }
+    }
+}
