@@ -23,7 +23,8 @@ impl FileKind {
         match self {
             FileKind::Urdf => 4 * MIB,
             FileKind::Plan => 16 * MIB,
-            // A 10,000-node roadmap with k = 10 neighbours is about 13 MB.
+            // A 10,000-node roadmap with k = 10 neighbours is 112 MB; `roadmap build` makes none larger
+            // than about 230 MB.
             FileKind::Roadmap => 256 * MIB,
             FileKind::Rig => MIB,
         }

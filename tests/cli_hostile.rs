@@ -310,7 +310,8 @@ fn a_plan_is_checked_completely_before_the_first_command() {
     // No controller: a good plan gets as far as connecting (exit 1).
     assert_eq!(execute(&good).status.code(), Some(1));
     let drive = |j: &mut serde_json::Value| -> serde_json::Value { j["steps"][1]["drive"].clone() };
-    let cases: Vec<(&str, Box<dyn FnOnce(&mut serde_json::Value)>, &str)> = vec![
+    type Edit = Box<dyn FnOnce(&mut serde_json::Value)>;
+    let cases: Vec<(&str, Edit, &str)> = vec![
         (
             "huge.json",
             Box::new(|j| j["steps"][1]["drive"]["duration"] = 1e308.into()),

@@ -1,5 +1,6 @@
-//! Parsing of the comma-separated numbers of SPEC §3 into one-line errors that name the option, checks of
-//! output paths before any work is done, and clap's own errors as one line.
+//! Parsing of the comma-separated numbers of SPEC §3 into one-line errors that name the option, bounds of
+//! count options with the allowed range, and clap's own errors (an argument that is not UTF-8 among them) as
+//! one line.
 
 use anyhow::anyhow;
 use std::ffi::OsString;

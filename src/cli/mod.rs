@@ -1,6 +1,6 @@
 //! Command line (SPEC §3). Parses arguments, loads the model, calls the library, prints text or exactly one
-//! JSON object on standard output. Exit status: 0 success, 1 the task failed, 2 bad input — always with a
-//! one-line message on standard error.
+//! JSON object on standard output. Exit status: 0 success (also when standard output was closed by its
+//! reader), 1 the task failed, 2 bad input — always with a one-line message on standard error.
 
 mod args;
 mod check;

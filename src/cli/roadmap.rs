@@ -59,10 +59,13 @@ impl BuildArgs {
     }
 }
 
-/// The most samples a roadmap may have: 100,000 with k nearest neighbours (minutes on two cores), 2,000 when
-/// every pair is tried (two million connections).
+/// The most connections a roadmap may try. A roadmap file holds about 1 kB per connection tried (a
+/// 10,000-sample, k = 10 roadmap is 112 MB), and a file is read up to 256 MiB (`FileKind::Roadmap`): every
+/// roadmap that can be built can be planned with.
+pub const MAX_TRIED: usize = 200_000;
+/// The most samples: 100,000 (with few neighbours), 600 when every pair is tried (179,700 connections).
 pub const MAX_SAMPLES: usize = 100_000;
-pub const MAX_SAMPLES_ALL_PAIRS: usize = 2_000;
+pub const MAX_SAMPLES_ALL_PAIRS: usize = 600;
 /// The most nearest neighbours per node (`--neighbours k=N`).
 pub const MAX_NEAREST: usize = 1_000;
 
@@ -74,10 +77,19 @@ pub fn check_samples(samples: usize, neighbours: Neighbours, larger: &str) -> Re
     if neighbours == Neighbours::All && samples > MAX_SAMPLES_ALL_PAIRS {
         return Err(Failure::input(anyhow!(
             "--samples: {samples} is too many when every pair is tried (at most {MAX_SAMPLES_ALL_PAIRS}); \
-             {larger} (up to {MAX_SAMPLES} samples)"
+             {larger} (up to {MAX_TRIED} connections tried, e.g. 20000 samples with k=10)"
         )));
     }
     bounded("--samples", samples, 2..=MAX_SAMPLES, "").map_err(Failure::input)?;
+    if let Neighbours::Nearest(k) = neighbours
+        && samples.saturating_mul(k) > MAX_TRIED
+    {
+        return Err(Failure::input(anyhow!(
+            "--samples {samples} with --neighbours k={k} tries {} connections, more than {MAX_TRIED}; give \
+             fewer samples or fewer neighbours",
+            samples.saturating_mul(k)
+        )));
+    }
     Ok(())
 }
 

@@ -1,5 +1,6 @@
 //! The plan (SPEC §4): what the robot must do — lock steps and drive steps with the lengths to drive to and
-//! the pose expected at the end — built from a roadmap route, and its JSON form `rbrps-plan/1`.
+//! the pose expected at the end — built from a roadmap route, its JSON form `rbrps-plan/1`, and the complete
+//! check of a plan read from a file against the robot ([`Plan::validate`]).
 //!
 //! Knows maneuvers and routes; knows nothing of files on disk, the command line or the rig.
 
