@@ -105,6 +105,15 @@ fn every_count_option_is_bounded_with_its_range() {
         (vec!["plan", "--samples", huge], "--samples: 10000000000 is too many"),
         (vec!["roadmap", "build", "--samples", "200000", "--neighbours", "k=10"], "range 2..=100000"),
         (vec!["roadmap", "build", "--neighbours", "k=100000"], "N from 1 to 1000"),
+        (vec!["roadmap", "build", "--samples", "50000", "--neighbours", "k=10"], "more than 200000"),
+        (
+            vec!["roadmap", "build", "--samples", "1000", "--neighbours", "r=1"],
+            "tries about 499500 connections",
+        ),
+        (
+            vec!["demo-executor", "--repeat", huge],
+            "--repeat: 10000000000 is outside the allowed range 1..=10000",
+        ),
         (vec!["check", "--samples", huge], "--samples: 10000000000 is outside the allowed range 1..=1000000"),
         (vec!["singularity-map", "--resolution", "1001"], "--resolution: 1001 is not between 2 and 1000"),
         (vec!["singularity-map", "--resolution", "1000", "--sweep", "z=0.28:0.32:200"], "more than 4000000"),

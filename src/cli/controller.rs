@@ -1,6 +1,7 @@
 //! `rbrps controller --sim | --port DEVICE`: the controller process (SPEC §5, §6), and the hidden `rbrps demo-executor`
 //! that streams the demonstration trajectory (used by the multi-process tests).
 
+use super::args::bounded;
 use super::maestro;
 use super::output::{emit, note};
 use super::{Cli, CliResult, Failure};
@@ -213,8 +214,11 @@ struct DemoJson {
 }
 
 pub fn run_demo(cli: &Cli, model: &RobotModel, args: &DemoExecutorArgs) -> CliResult {
+    bounded("--repeat", args.repeat, 1..=10_000, "").map_err(Failure::input)?;
+    let heartbeat =
+        bounded("--heartbeat-ms", args.heartbeat_ms, 20..=10_000, " ms").map_err(Failure::input)?;
     let mut options = ExecutorOptions::new(args.link.settings());
-    options.heartbeat_timeout = Duration::from_millis(args.heartbeat_ms);
+    options.heartbeat_timeout = Duration::from_millis(heartbeat);
     let outcome = Executor::connect(options).and_then(|mut exec| {
         let trajectory = demo_trajectory(model, args.repeat);
         exec.run(&trajectory, &mut |_| {})

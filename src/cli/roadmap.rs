@@ -9,7 +9,7 @@ use super::{Cli, CliResult, Failure};
 use anyhow::{Context, anyhow};
 use indicatif::{ProgressBar, ProgressStyle};
 use rbrps::model::RobotModel;
-use rbrps::roadmap::{BuildOptions, Neighbours, Roadmap, Stats, build, to_json};
+use rbrps::roadmap::{BuildOptions, Neighbours, Roadmap, Stats, build, neighbour_pairs, to_json};
 use serde::Serialize;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
@@ -48,6 +48,9 @@ impl BuildArgs {
     pub fn options(&self, model: &RobotModel) -> Result<BuildOptions, Failure> {
         let neighbours = parse_neighbours(&self.neighbours)?;
         check_samples(self.samples, neighbours, "give --neighbours k=10 for a larger roadmap")?;
+        if let Neighbours::Radius(r) = neighbours {
+            check_radius(model, self.samples, r)?;
+        }
         Ok(BuildOptions {
             samples: self.samples,
             seed: self.seed,
@@ -88,6 +91,26 @@ pub fn check_samples(samples: usize, neighbours: Neighbours, larger: &str) -> Re
             "--samples {samples} with --neighbours k={k} tries {} connections, more than {MAX_TRIED}; give \
              fewer samples or fewer neighbours",
             samples.saturating_mul(k)
+        )));
+    }
+    Ok(())
+}
+
+/// How many connections a radius tries depends on where the samples fall: estimated from poses drawn from the
+/// same box, it must stay within [`MAX_TRIED`] (`r=1` is every pair).
+fn check_radius(model: &RobotModel, samples: usize, r: f64) -> Result<(), Failure> {
+    use rand::SeedableRng;
+    const PROBE: usize = 400;
+    let region = BuildOptions::paper(model).region;
+    let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+    let poses: Vec<_> = (0..PROBE).map(|_| region.draw(&mut rng)).collect();
+    let within = neighbour_pairs(&poses, model.characteristic_length(), Neighbours::Radius(r)).len();
+    let share = within as f64 / (PROBE * (PROBE - 1) / 2) as f64;
+    let estimate = share * (samples * (samples - 1) / 2) as f64;
+    if estimate > MAX_TRIED as f64 {
+        return Err(Failure::input(anyhow!(
+            "--neighbours r={r} with {samples} samples tries about {estimate:.0} connections, more than \
+             {MAX_TRIED}; give a smaller radius, fewer samples, or --neighbours k=10"
         )));
     }
     Ok(())
