@@ -441,6 +441,14 @@ fn a_second_controller_for_the_same_rig_is_one_line_and_exit_1() {
         &["a controller for rig 'hdup' is already running", "stop it first"],
     );
     assert!(out.stdout.is_empty());
+    // With --json, the one JSON object of a failed task says the same.
+    args.push("--json".into());
+    let out = run_bounded(&args, Stdout::Piped, QUICK);
+    let json = assert_task_failure("second controller --json", &out, true, &["already running"]).unwrap();
+    assert!(
+        json["error"].as_str().unwrap().contains("a controller for rig 'hdup' is already running"),
+        "{json}"
+    );
     // The first one never noticed.
     watcher.wait_alive();
     first.sigterm();

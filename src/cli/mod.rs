@@ -99,7 +99,7 @@ pub type CliResult = Result<(), Failure>;
 pub fn main() -> ExitCode {
     let argv: Vec<std::ffi::OsString> = std::env::args_os().collect();
     let result = match Cli::try_parse_from(&argv) {
-        Ok(cli) => run(&cli),
+        Ok(cli) => run(&cli).or_else(|f| json_for_failure(&cli, f)),
         // `--help` and `--version` are answers: printed like any other (a closed pipe is quiet).
         Err(e) if !e.use_stderr() => output::stdout(&e.render().to_string()),
         Err(e) => {
@@ -116,6 +116,16 @@ pub fn main() -> ExitCode {
             ExitCode::from(f.code)
         }
     }
+}
+
+/// A failed task prints exactly one JSON object with `--json` (SPEC §3): the command's own where it has one
+/// (a plan that was not found, a run that stopped), else `{"error": MESSAGE}`.
+fn json_for_failure(cli: &Cli, f: Failure) -> CliResult {
+    if f.code == 1 && cli.json && !output::printed() {
+        let error = format!("{:#}", f.error).replace('\n', " ");
+        output::stdout(&format!("{}\n", serde_json::json!({ "error": error })))?;
+    }
+    Err(f)
 }
 
 fn run(cli: &Cli) -> CliResult {

@@ -6,6 +6,7 @@
 use super::{CliResult, Failure};
 use serde::Serialize;
 use std::io::Write;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Prints `value` as one JSON object, or `text()` when JSON was not asked for.
 pub fn emit<T: Serialize>(json: bool, value: &T, text: impl FnOnce() -> String) -> CliResult {
@@ -18,9 +19,18 @@ pub fn emit<T: Serialize>(json: bool, value: &T, text: impl FnOnce() -> String) 
     }
 }
 
+/// Whether anything was (or was tried to be) written to standard output.
+static PRINTED: AtomicBool = AtomicBool::new(false);
+
+/// True once [`stdout`] was called.
+pub fn printed() -> bool {
+    PRINTED.load(Ordering::Relaxed)
+}
+
 /// Writes `text` to standard output and flushes it. A reader that went away (`EPIPE`) is
 /// [`Failure::quiet`] (exit 0, no message); any other error (`/dev/full`) is exit 1.
 pub fn stdout(text: &str) -> CliResult {
+    PRINTED.store(true, Ordering::Relaxed);
     let mut out = std::io::stdout().lock();
     match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
         Ok(()) => Ok(()),
