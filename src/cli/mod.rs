@@ -1,11 +1,12 @@
 //! Command line (SPEC §3). Parses arguments, loads the model, calls the library, prints text or exactly one
-//! JSON object on standard output. Exit status: 0 success, 1 the task failed, 2 bad input — always with a
-//! one-line message on standard error.
+//! JSON object on standard output. Exit status: 0 success (also when standard output was closed by its
+//! reader), 1 the task failed, 2 bad input — always with a one-line message on standard error.
 
 mod args;
 mod check;
 mod controller;
 mod execute;
+mod files;
 mod fk;
 mod ik;
 mod maestro;
@@ -17,6 +18,7 @@ mod record;
 mod roadmap;
 mod singularity;
 mod singularity_map;
+mod viewer;
 
 use clap::{Parser, Subcommand};
 use rbrps::model::{ModelErrorKind, RobotModel};
@@ -84,28 +86,46 @@ impl Failure {
     pub fn task(error: impl Into<anyhow::Error>) -> Self {
         Self { code: 1, error: error.into() }
     }
+    /// Standard output was closed by its reader (`rbrps model | head -c 10`): stop quietly with exit 0, as
+    /// Unix tools do.
+    pub fn quiet() -> Self {
+        Self { code: 0, error: anyhow::anyhow!("standard output was closed") }
+    }
 }
 
 pub type CliResult = Result<(), Failure>;
 
 /// Parses the command line and runs it.
 pub fn main() -> ExitCode {
-    let cli = match Cli::try_parse() {
-        Ok(cli) => cli,
-        Err(e) if !e.use_stderr() => e.exit(),
+    let argv: Vec<std::ffi::OsString> = std::env::args_os().collect();
+    let result = match Cli::try_parse_from(&argv) {
+        Ok(cli) => run(&cli).or_else(|f| json_for_failure(&cli, f)),
+        // `--help` and `--version` are answers: printed like any other (a closed pipe is quiet).
+        Err(e) if !e.use_stderr() => output::stdout(&e.render().to_string()),
         Err(e) => {
-            eprintln!("error: {}", args::clap_one_line(&e, <Cli as clap::CommandFactory>::command()));
-            return ExitCode::from(2);
+            let command = <Cli as clap::CommandFactory>::command();
+            Err(Failure::input(anyhow::anyhow!("{}", args::clap_one_line(&e, command, &argv))))
         }
     };
-    match run(&cli) {
+    match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(f) if f.code == 0 => ExitCode::SUCCESS,
         Err(f) => {
             let msg = format!("{:#}", f.error).replace('\n', " ");
-            eprintln!("error: {msg}");
+            output::note(format_args!("error: {msg}"));
             ExitCode::from(f.code)
         }
     }
+}
+
+/// A failed task prints exactly one JSON object with `--json` (SPEC §3): the command's own where it has one
+/// (a plan that was not found, a run that stopped), else `{"error": MESSAGE}`.
+fn json_for_failure(cli: &Cli, f: Failure) -> CliResult {
+    if f.code == 1 && cli.json && !output::printed() {
+        let error = format!("{:#}", f.error).replace('\n', " ");
+        output::stdout(&format!("{}\n", serde_json::json!({ "error": error })))?;
+    }
+    Err(f)
 }
 
 fn run(cli: &Cli) -> CliResult {

@@ -1,14 +1,15 @@
 //! `rbrps roadmap build`: Algorithm 2 with Table II at the end.
 
-use super::args::check_output;
+use super::args::bounded;
+use super::files::Files;
 use super::maneuver::ManeuverArgs;
 use super::output::emit;
-use super::record::RecordArgs;
+use super::record::{Finished, RecordArgs};
 use super::{Cli, CliResult, Failure};
 use anyhow::{Context, anyhow};
 use indicatif::{ProgressBar, ProgressStyle};
 use rbrps::model::RobotModel;
-use rbrps::roadmap::{BuildOptions, Neighbours, Roadmap, Stats, build, to_json};
+use rbrps::roadmap::{BuildOptions, Neighbours, Roadmap, Stats, build, neighbour_pairs, to_json};
 use rbrps::viz::UrdfScene;
 use serde::Serialize;
 use std::fmt::Write;
@@ -47,7 +48,10 @@ pub struct BuildArgs {
 impl BuildArgs {
     pub fn options(&self, model: &RobotModel) -> Result<BuildOptions, Failure> {
         let neighbours = parse_neighbours(&self.neighbours)?;
-        check_samples(self.samples)?;
+        check_samples(self.samples, neighbours, "give --neighbours k=10 for a larger roadmap")?;
+        if let Neighbours::Radius(r) = neighbours {
+            check_radius(model, self.samples, r)?;
+        }
         Ok(BuildOptions {
             samples: self.samples,
             seed: self.seed,
@@ -59,22 +63,72 @@ impl BuildArgs {
     }
 }
 
-/// A roadmap needs two samples to connect.
-pub fn check_samples(samples: usize) -> Result<(), Failure> {
+/// The most connections a roadmap may try. A roadmap file holds about 1 kB per connection tried (a
+/// 10,000-sample, k = 10 roadmap is 112 MB), and a file is read up to 256 MiB (`FileKind::Roadmap`): every
+/// roadmap that can be built can be planned with.
+pub const MAX_TRIED: usize = 200_000;
+/// The most samples: 100,000 (with few neighbours), 600 when every pair is tried (179,700 connections).
+pub const MAX_SAMPLES: usize = 100_000;
+pub const MAX_SAMPLES_ALL_PAIRS: usize = 600;
+/// The most nearest neighbours per node (`--neighbours k=N`).
+pub const MAX_NEAREST: usize = 1_000;
+
+/// A roadmap needs two samples to connect, and a size that finishes. `larger` says how to get a larger one.
+pub fn check_samples(samples: usize, neighbours: Neighbours, larger: &str) -> Result<(), Failure> {
     if samples < 2 {
         return Err(Failure::input(anyhow!("--samples: {samples} is too few (at least 2)")));
+    }
+    if neighbours == Neighbours::All && samples > MAX_SAMPLES_ALL_PAIRS {
+        return Err(Failure::input(anyhow!(
+            "--samples: {samples} is too many when every pair is tried (at most {MAX_SAMPLES_ALL_PAIRS}); \
+             {larger} (up to {MAX_TRIED} connections tried, e.g. 20000 samples with k=10)"
+        )));
+    }
+    bounded("--samples", samples, 2..=MAX_SAMPLES, "").map_err(Failure::input)?;
+    if let Neighbours::Nearest(k) = neighbours
+        && samples.saturating_mul(k) > MAX_TRIED
+    {
+        return Err(Failure::input(anyhow!(
+            "--samples {samples} with --neighbours k={k} tries {} connections, more than {MAX_TRIED}; give \
+             fewer samples or fewer neighbours",
+            samples.saturating_mul(k)
+        )));
+    }
+    Ok(())
+}
+
+/// How many connections a radius tries depends on where the samples fall: estimated from poses drawn from the
+/// same box, it must stay within [`MAX_TRIED`] (`r=1` is every pair).
+fn check_radius(model: &RobotModel, samples: usize, r: f64) -> Result<(), Failure> {
+    use rand::SeedableRng;
+    const PROBE: usize = 400;
+    let region = BuildOptions::paper(model).region;
+    let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+    let poses: Vec<_> = (0..PROBE).map(|_| region.draw(&mut rng)).collect();
+    let within = neighbour_pairs(&poses, model.characteristic_length(), Neighbours::Radius(r)).len();
+    let share = within as f64 / (PROBE * (PROBE - 1) / 2) as f64;
+    let estimate = share * (samples * (samples - 1) / 2) as f64;
+    if estimate > MAX_TRIED as f64 {
+        return Err(Failure::input(anyhow!(
+            "--neighbours r={r} with {samples} samples tries about {estimate:.0} connections, more than \
+             {MAX_TRIED}; give a smaller radius, fewer samples, or --neighbours k=10"
+        )));
     }
     Ok(())
 }
 
 fn parse_neighbours(text: &str) -> Result<Neighbours, Failure> {
-    let bad =
-        || Failure::input(anyhow!("--neighbours: '{text}' is not all, k=N (N ≥ 1) or r=D (D > 0, metres)"));
+    let bad = || {
+        Failure::input(anyhow!(
+            "--neighbours: '{text}' is not all, k=N (N from 1 to {MAX_NEAREST}) or r=D (D > 0, metres)"
+        ))
+    };
     if text == "all" {
         return Ok(Neighbours::All);
     }
     if let Some(k) = text.strip_prefix("k=") {
-        return k.parse::<usize>().ok().filter(|k| *k >= 1).map(Neighbours::Nearest).ok_or_else(bad);
+        let k = k.parse::<usize>().ok().filter(|k| (1..=MAX_NEAREST).contains(k));
+        return k.map(Neighbours::Nearest).ok_or_else(bad);
     }
     if let Some(r) = text.strip_prefix("r=") {
         return r
@@ -108,7 +162,7 @@ pub fn build_with_progress(model: &RobotModel, opts: &BuildOptions) -> Result<Ro
 pub fn save(roadmap: &Roadmap, path: &Path) -> Result<(), Failure> {
     rbrps::fsutil::write_atomic(path, to_json(roadmap).as_bytes())
         .with_context(|| format!("cannot write the roadmap to {}", path.display()))
-        .map_err(Failure::input)
+        .map_err(Failure::task)
 }
 
 #[derive(Serialize)]
@@ -128,34 +182,38 @@ fn record(
     args: &RecordArgs,
     scene: &UrdfScene,
     roadmap: &Roadmap,
-) -> Result<Option<PathBuf>, Failure> {
+) -> Result<Option<Finished>, Failure> {
     let Some(recorder) = args.open("rbrps roadmap", rbrps::viz::roadmap_blueprint(model))? else {
         return Ok(None);
     };
     rbrps::viz::log_robot(&recorder.rec, model, scene).map_err(Failure::task)?;
     rbrps::viz::log_pose(&recorder.rec, model, scene, &model.home).map_err(Failure::task)?;
     rbrps::viz::log_roadmap(&recorder.rec, model, roadmap, None).map_err(Failure::task)?;
-    recorder.finish()
+    recorder.finish().map(Some)
 }
 
 pub fn run(cli: &Cli, model: &RobotModel, cmd: &RoadmapCmd) -> CliResult {
     let RoadmapCmd::Build(args) = cmd;
     let opts = args.options(model)?;
     args.recording.check()?;
+    Files::new()
+        .input("--urdf", cli.urdf.as_deref())
+        .output("--out", args.out.as_deref())
+        .output("--record", args.recording.record.as_deref())
+        .check()?;
     let scene = args.recording.scene(model)?;
-    if let Some(out) = &args.out {
-        check_output("--out", out)?;
-    }
     let started = std::time::Instant::now();
     let roadmap = build_with_progress(model, &opts)?;
     let elapsed = started.elapsed().as_secs_f64();
-    if let Some(out) = &args.out {
-        save(&roadmap, out)?;
-    }
+    // The recording first (to its temporary file): a failure there leaves no roadmap file either.
     let recording = match &scene {
         Some(scene) => record(model, &args.recording, scene, &roadmap)?,
         None => None,
     };
+    if let Some(out) = &args.out {
+        save(&roadmap, out)?;
+    }
+    let recording = recording.map(Finished::commit).transpose()?.flatten();
     let json = BuildJson {
         stats: roadmap.stats,
         nodes: roadmap.nodes.len(),
@@ -173,8 +231,7 @@ pub fn run(cli: &Cli, model: &RobotModel, cmd: &RoadmapCmd) -> CliResult {
             let _ = writeln!(s, "recording written to {r}");
         }
         s
-    });
-    Ok(())
+    })
 }
 
 /// Table II of the paper, as text.

@@ -31,7 +31,7 @@ impl RobotModel {
     pub fn from_urdf_file(path: impl AsRef<Path>) -> Result<Self, ModelError> {
         let path = path.as_ref();
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path)
+        let text = crate::fsutil::read_text(path, crate::fsutil::FileKind::Urdf)
             .map_err(|e| ModelError { source_name: name.clone(), kind: ModelErrorKind::Io(e.to_string()) })?;
         // Meshes named relative to the URDF are resolved against its directory.
         let dir = path.parent().map(|d| if d.as_os_str().is_empty() { Path::new(".") } else { d });

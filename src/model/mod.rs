@@ -11,6 +11,7 @@
 
 mod error;
 pub mod urdf;
+mod xml;
 
 pub use error::{ModelError, ModelErrorKind};
 

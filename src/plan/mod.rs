@@ -1,5 +1,6 @@
 //! The plan (SPEC §4): what the robot must do — lock steps and drive steps with the lengths to drive to and
-//! the pose expected at the end — built from a roadmap route, and its JSON form `rbrps-plan/1`.
+//! the pose expected at the end — built from a roadmap route, its JSON form `rbrps-plan/1`, and the complete
+//! check of a plan read from a file against the robot ([`Plan::validate`]).
 //!
 //! Knows maneuvers and routes; knows nothing of files on disk, the command line or the rig.
 
@@ -8,6 +9,9 @@ use crate::maneuver::Configuration;
 use crate::model::RobotModel;
 use crate::roadmap::Route;
 use serde::{Deserialize, Serialize};
+
+mod validate;
+pub use validate::{MAX_PLAN_SECONDS, MAX_STEP_SECONDS};
 
 /// The `format` key of a plan file.
 pub const FORMAT: &str = "rbrps-plan/1";
@@ -126,6 +130,10 @@ pub enum PlanError {
     Foreign(String),
     #[error("step {step}: {problem}")]
     BadStep { step: usize, problem: String },
+    #[error("start: {0}")]
+    BadStart(String),
+    #[error("{0}")]
+    BadPlan(String),
 }
 
 impl Plan {

@@ -59,7 +59,7 @@ mod trajectory;
 mod urdf;
 
 pub use blueprint::{Layout, execution_blueprint, plan_blueprint, roadmap_blueprint, singularity_blueprint};
-pub use heatmap::{GridSpec, SLICE, SingularityMap, log_singularity_maps, singularity_maps};
+pub use heatmap::{GridSpec, MapLog, SLICE, SingularityMap, log_singularity_maps, singularity_maps};
 pub use joints::{joint_entity, leg_positions};
 pub use live::{LiveLog, Observation, ROBOT_RATE_HZ};
 pub use plan::log_plan;

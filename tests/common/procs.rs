@@ -61,18 +61,24 @@ impl Drop for Proc {
     }
 }
 
-/// One isolated iceoryx2 universe per test (own prefix and root), so multi-process tests run in parallel and
-/// each can check that its processes left nothing behind.
+/// One isolated iceoryx2 universe per test (own prefix and root), so that each test can check that its
+/// processes left nothing behind. The real-process tests of one test binary take turns (a universe holds a
+/// lock while it lives): on a 2-CPU machine several controllers with their executors and card emulators at
+/// once starve each other's 200 Hz loops, and these tests time safety reactions.
 pub struct Universe {
     pub root: tempfile::TempDir,
     pub settings: rbrps::ipc::IpcSettings,
+    _turn: std::sync::MutexGuard<'static, ()>,
 }
 
 impl Universe {
     pub fn new(tag: &str) -> Self {
+        static TURN: std::sync::Mutex<()> = std::sync::Mutex::new(());
+        // A test that failed while holding the lock poisons it; the next one may still run.
+        let turn = TURN.lock().unwrap_or_else(|e| e.into_inner());
         let root = tempfile::tempdir().expect("temp dir");
         let settings = rbrps::ipc::isolated_settings(tag, root.path());
-        Self { root, settings }
+        Self { root, settings, _turn: turn }
     }
 
     /// Starts `rbrps ARGS…` in this universe.
