@@ -137,6 +137,32 @@ impl ClientPorts {
         Ok(())
     }
 
+    /// Sends one command and keeps this sender alive until the controller's state names it as taken or
+    /// refused (`last_sequence` / `last_refused_sequence`), or until `timeout`: a publisher that goes away
+    /// right after sending can take its sample with it before the controller has connected to it, so a
+    /// one-shot sender (a Reset, a Stop from another terminal) must wait for the answer. Returns the state
+    /// that answered, `None` on time-out.
+    pub fn send_confirmed(
+        &self,
+        command: Command,
+        timeout: std::time::Duration,
+    ) -> Result<Option<State>, IpcError> {
+        let deadline = std::time::Instant::now() + timeout;
+        self.send(command)?;
+        loop {
+            if let Some(state) = self.latest_state()?
+                && (state.last_sequence == command.sequence || state.last_refused_sequence == command.sequence)
+            {
+                return Ok(Some(state));
+            }
+            let left = deadline.saturating_duration_since(std::time::Instant::now());
+            if left.is_zero() {
+                return Ok(None);
+            }
+            self.wait_state_event(left.min(std::time::Duration::from_millis(20)))?;
+        }
+    }
+
     /// The newest state received so far (draining the buffer), if any arrived.
     pub fn latest_state(&self) -> Result<Option<State>, IpcError> {
         let mut latest = None;

@@ -96,11 +96,13 @@ impl RigRun {
     }
 }
 
-/// Sends one command on the universe's command service, as an executor would.
+/// Sends one command on the universe's command service, as an executor would, and waits (up to 2 s) until
+/// the controller's state shows it taken or refused.
 pub fn send(u: &Universe, kind: CommandKind, sequence: u64) {
     let config = u.settings.config().unwrap();
     let ports = rbrps::ipc::services::ClientPorts::open(&config, &u.settings.rig, "test-sender").unwrap();
-    ports.send(Command::new(kind, sequence, 0)).unwrap();
+    let answer = ports.send_confirmed(Command::new(kind, sequence, 0), Duration::from_secs(2)).unwrap();
+    assert!(answer.is_some(), "the controller never answered the {kind:?} numbered {sequence}");
 }
 
 /// Whether a state shows a healthy IDLE: every brake commanded locked and engaged, no fault, lengths read.
