@@ -1,7 +1,7 @@
 //! Benchmarks of the rig link (not timed tests): `cargo bench --bench ipc_latency [-- --messages N]`.
 //!
 //! 1. Command → state round trip between two processes, the same payloads (`rbrps::ipc::{Command,
-//!    State}`, 56 and 240 bytes) over three transports in one run: iceoryx2 (the rbrps services, event
+//!    State}`, 64 and 280 bytes) over three transports in one run: iceoryx2 (the rbrps services, event
 //!    wake-up: the peer sleeps in the listener, the sender notifies), a UDP socket on 127.0.0.1 and a Unix
 //!    datagram socket (both with blocking receives, the kernel's own wake-up). The peer answers every
 //!    command with a state at once (it is an echo, not the 200 Hz controller, whose cycle would dominate).
@@ -71,7 +71,7 @@ impl Samples {
 }
 
 fn command(i: usize) -> Command {
-    let mut c = Command::new(CommandKind::Setpoint, i as u64 + 1, realtime_ns());
+    let mut c = Command::new(CommandKind::Setpoint, 1, i as u64 + 1, realtime_ns());
     c.lengths = [0.33, 0.33, 0.33, 0.33];
     c
 }
@@ -189,7 +189,7 @@ fn run_iceoryx(n: usize, dir: &std::path::Path, polling: bool) -> Samples {
         let rtt = t0.elapsed();
         samples.add(i, rtt, cmd.stamp_ns, &state, realtime_ns());
     }
-    ports.send(Command::new(CommandKind::Stop, 0, 0)).unwrap();
+    ports.send(Command::new(CommandKind::Stop, 1, 0, 0)).unwrap();
     drop(peer);
     drop(ports);
     let config = settings.config().unwrap();
@@ -212,7 +212,7 @@ fn drive_socket(n: usize, send: impl Fn(&[u8]), recv: impl Fn(&mut [u8]) -> usiz
         assert_eq!(state.last_sequence, cmd.sequence);
         samples.add(i, rtt, cmd.stamp_ns, &state, realtime_ns());
     }
-    send(bytes_of(&Command::new(CommandKind::Stop, 0, 0)));
+    send(bytes_of(&Command::new(CommandKind::Stop, 1, 0, 0)));
     let _ = recv(&mut buf);
     samples
 }

@@ -10,7 +10,7 @@ import iceoryx2 as iox2
 
 
 class State(ctypes.Structure):
-    """rbrps::ipc::State::v2, 240 bytes, alignment 8 (docs/ipc.md)."""
+    """rbrps::ipc::State::v3, 280 bytes, alignment 8 (docs/ipc.md)."""
 
     _fields_ = [
         ("heartbeat", ctypes.c_uint64),
@@ -34,15 +34,20 @@ class State(ctypes.Structure):
         ("card_pulses", ctypes.c_uint16 * 4),
         ("card_errors", ctypes.c_uint16),
         ("reserved2", ctypes.c_uint8 * 6),
+        ("owner", ctypes.c_uint64),
+        ("last_sender", ctypes.c_uint64),
+        ("last_refused_sender", ctypes.c_uint64),
+        ("stopped_owner", ctypes.c_uint64),
+        ("stopped_by", ctypes.c_uint64),
     ]
 
     @staticmethod
     def type_name() -> str:
-        return "rbrps::ipc::State::v2"
+        return "rbrps::ipc::State::v3"
 
 
 MODES = ["IDLE", "RUNNING", "SWITCHING", "HOLD", "FAULT"]
-assert ctypes.sizeof(State) == 240
+assert ctypes.sizeof(State) == 280
 
 rig = sys.argv[1] if len(sys.argv) > 1 else "sim"
 config = iox2.config.default()

@@ -18,6 +18,10 @@ const COMMANDS: &[&[&str]] = &[
     &["singularity-map"],
     &["controller"],
     &["execute"],
+    &["rig"],
+    &["rig", "status"],
+    &["rig", "stop"],
+    &["rig", "reset"],
 ];
 
 fn help(args: &[&str]) -> String {

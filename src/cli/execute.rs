@@ -42,6 +42,10 @@ pub struct ExecuteArgs {
     /// How long to wait for a controller to answer, ms (0..=60000).
     #[arg(long, default_value_t = 1000)]
     pub connect_ms: u64,
+    /// When the rig is not at the plan's start (after a stop or a reset), plan again from the pose the rig
+    /// reports to the plan's goal (same objective, default planning options) and execute that.
+    #[arg(long)]
+    pub replan: bool,
     #[command(flatten)]
     pub link: LinkArgs,
     /// Log the run live to Rerun: planned and measured lengths, brakes, mode, faults, the robot.
@@ -70,6 +74,8 @@ struct ExecuteJson {
     error: Option<String>,
     /// Where the recording was written (with `--record`).
     recording: Option<String>,
+    /// The pose the plan was made again from (`--replan`, the rig not at the plan's start).
+    replanned_from: Option<[f64; 6]>,
 }
 
 /// The longest and shortest heartbeat time-out: below 20 ms a loaded machine (or a controller at a low
@@ -87,8 +93,8 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &ExecuteArgs) -> CliResult {
         .output("--record", args.recording.record.as_deref())
         .check()?;
     let scene = args.recording.scene(model)?;
-    let plan = load_plan(&args.plan, model)?;
-    let trajectory = trajectory_from_plan(model, &plan)
+    let mut plan = load_plan(&args.plan, model)?;
+    let mut trajectory = trajectory_from_plan(model, &plan)
         .map_err(|e| Failure::input(anyhow!("{}: {e}", args.plan.display())))?;
     let settings = args.link.settings();
     settings.config().map_err(Failure::input)?;
@@ -98,7 +104,16 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &ExecuteArgs) -> CliResult {
     let mut json = ExecuteJson { steps: plan.steps.len(), ..Default::default() };
     // From here on every exit is a failed task or success, and with --json prints exactly one object.
     let mut exec = connect(options).or_else(|f| failed(cli, &mut json, f))?;
+    check_not_owned(exec.state()).or_else(|f| failed(cli, &mut json, f))?;
     check_not_in_fault(exec.state(), &mut json).or_else(|f| failed(cli, &mut json, f))?;
+    if args.replan && check_at_start(exec.state(), &plan).is_err() {
+        plan = replan(model, exec.state(), &plan).or_else(|f| failed(cli, &mut json, f))?;
+        trajectory = trajectory_from_plan(model, &plan)
+            .map_err(Failure::task)
+            .or_else(|f| failed(cli, &mut json, f))?;
+        json.steps = plan.steps.len();
+        json.replanned_from = Some(plan.start.pose);
+    }
     check_at_start(exec.state(), &plan).or_else(|f| failed(cli, &mut json, f))?;
     let mut live = match scene {
         Some(scene) => {
@@ -159,8 +174,19 @@ fn failed<T>(cli: &Cli, json: &mut ExecuteJson, f: Failure) -> Result<T, Failure
 
 /// What to do about a controller in FAULT: it keeps every brake locked until it is reset.
 const AFTER_FAULT: &str = "the controller holds every brake locked until it is reset: clear the cause, then \
-                           restart `rbrps controller` (or send it a Reset command, docs/ipc.md) and plan from \
-                           the rig's pose";
+                           `rbrps rig reset` and go on from where the rig stands: `rbrps execute --replan \
+                           PLAN.json` (or `rbrps plan --from-rig`)";
+
+/// One owner at a time: a rig another sender drives is refused before anything is sent.
+fn check_not_owned(state: &State) -> CliResult {
+    if state.owner == 0 {
+        return Ok(());
+    }
+    Err(Failure::task(anyhow!(
+        "the rig is owned by {}: one executor at a time; wait for it to finish, or stop it (`rbrps rig stop`)",
+        super::rig::who(state.owner)
+    )))
+}
 
 /// A controller already in FAULT would refuse the first command: say so, and what to do, before anything.
 fn check_not_in_fault(state: &State, json: &mut ExecuteJson) -> CliResult {
@@ -183,6 +209,14 @@ fn what_to_do(e: &ExecutorError) -> String {
                                           for this robot and rig, and plan again from the rig's pose"
                 .into()
         }
+        ExecutorError::Owned { owner } => {
+            format!(" ({}); wait for it to finish, or stop it (`rbrps rig stop`)", super::rig::who(*owner))
+        }
+        ExecutorError::Stopped { by } => format!(
+            " ({}); `rbrps rig status` shows the rig, `rbrps execute --replan PLAN.json` goes on from where it \
+             stands",
+            super::rig::who(*by)
+        ),
         ExecutorError::ControllerLost { .. } => "; the controller is gone or stalled: restart `rbrps \
                                                  controller` (its brakes lock on their own), then plan from \
                                                  the rig's pose"
@@ -247,6 +281,27 @@ fn check_at_start(state: &State, plan: &Plan) -> Result<(), Failure> {
         off * 1e3,
         list(&state.lengths, 4)
     )))
+}
+
+/// The plan again, from the pose the rig reports to the old plan's goal, by the old plan's objective.
+fn replan(model: &RobotModel, state: &State, old: &Plan) -> Result<Plan, Failure> {
+    if !state.pose.iter().all(|v| v.is_finite()) {
+        return Err(Failure::task(anyhow!(
+            "--replan: the rig does not report its pose (a servo card measures only the leg lengths {} m): \
+             plan with `rbrps plan --from POSE --to {}`",
+            list(&state.lengths, 4),
+            list(&old.goal.pose, 5).replace(' ', "")
+        )));
+    }
+    let from = Pose::from_array(state.pose);
+    note(format_args!(
+        "execute: the rig is not at the plan's start: planning again from {}",
+        list(&state.pose, 4)
+    ));
+    let objective = old.summary.as_ref().map_or("safe", |s| s.objective.as_str());
+    let plan = super::plan::plan_between(model, &from, &Pose::from_array(old.goal.pose), objective)?;
+    plan.validate(model).map_err(|e| Failure::task(anyhow!("--replan: the new plan: {e}")))?;
+    Ok(plan)
 }
 
 fn progress_bar(plan: &Plan) -> ProgressBar {

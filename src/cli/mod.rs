@@ -15,6 +15,7 @@ mod model;
 mod output;
 mod plan;
 mod record;
+mod rig;
 mod roadmap;
 mod singularity;
 mod singularity_map;
@@ -67,6 +68,9 @@ pub enum Command {
     Controller(controller::ControllerArgs),
     /// Execute a plan file on a running controller, with a progress bar and an optional live Rerun log.
     Execute(execute::ExecuteArgs),
+    /// The operator's console for a running controller: status, stop, reset (from any terminal).
+    #[command(subcommand)]
+    Rig(rig::RigCmd),
     /// Streams the demonstration trajectory to a running controller (tests and demos).
     #[command(hide = true)]
     DemoExecutor(controller::DemoExecutorArgs),
@@ -143,6 +147,7 @@ fn run(cli: &Cli) -> CliResult {
         Command::SingularityMap(args) => singularity_map::run(cli, &model()?, args),
         Command::Controller(args) => controller::run(cli, &model()?, args),
         Command::Execute(args) => execute::run(cli, &model()?, args),
+        Command::Rig(cmd) => rig::run(cli, cmd),
         Command::DemoExecutor(args) => controller::run_demo(cli, &model()?, args),
     }
 }

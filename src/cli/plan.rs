@@ -30,8 +30,14 @@ pub const DEFAULT_TO_OFFSET: [f64; 6] = [0.03, 0.025, 0.002, -0.02, 0.03, 0.04];
 #[derive(Debug, clap::Args)]
 pub struct PlanArgs {
     /// Start pose x,y,z,roll,pitch,yaw [default: the model's home pose].
-    #[arg(long, value_name = "P", allow_hyphen_values = true)]
+    #[arg(long, value_name = "P", allow_hyphen_values = true, conflicts_with = "from_rig")]
     pub from: Option<String>,
+    /// Start where the rig stands: the pose a running controller reports (`rbrps rig status`), e.g. after
+    /// a stop or a reset. Takes --rig-name, --ipc-prefix, --ipc-root.
+    #[arg(long)]
+    pub from_rig: bool,
+    #[command(flatten)]
+    pub link: super::controller::LinkArgs,
     /// Goal pose x,y,z,roll,pitch,yaw [default: home + 0.03,0.025,0.002,-0.02,0.03,0.04].
     #[arg(long, value_name = "P", allow_hyphen_values = true)]
     pub to: Option<String>,
@@ -196,9 +202,31 @@ fn poses(model: &RobotModel, args: &PlanArgs) -> Result<(Pose, Pose), Failure> {
     let home = model.home.to_array();
     let default_to = std::array::from_fn::<f64, 6, _>(|k| home[k] + DEFAULT_TO_OFFSET[k]);
     let text = |p: [f64; 6]| p.map(|v| v.to_string()).join(",");
-    let from = reachable_pose(model, "--from", args.from.as_deref().unwrap_or(&text(home)))?;
+    let from = match (args.from_rig, &args.from) {
+        (true, _) => rig_pose(model, &args.link)?,
+        (false, from) => reachable_pose(model, "--from", from.as_deref().unwrap_or(&text(home)))?,
+    };
     let to = reachable_pose(model, "--to", args.to.as_deref().unwrap_or(&text(default_to)))?;
     Ok((from, to))
+}
+
+/// The pose the rig reports, checked like `--from`. The simulated rig tracks it; a servo card has no pose
+/// sensor (the lengths alone leave the locked legs' phi open), so there the operator gives `--from`.
+pub fn rig_pose(model: &RobotModel, link: &super::controller::LinkArgs) -> Result<Pose, Failure> {
+    let state = super::rig::Console::connect(link)?.state();
+    if !state.pose.iter().all(|v| v.is_finite()) {
+        return Err(Failure::task(anyhow!(
+            "rig '{}' does not report its pose (a servo card measures only the leg lengths {} m): give the \
+             start with --from POSE",
+            link.rig_name,
+            list(&state.lengths, 4)
+        )));
+    }
+    if state.mode == rbrps::controller::Mode::Fault as u32 {
+        note(format_args!("plan: note: the rig is in FAULT; `rbrps rig reset` before executing the plan"));
+    }
+    let text = state.pose.map(|v| v.to_string()).join(",");
+    reachable_pose(model, "--from-rig", &text)
 }
 
 pub fn run(cli: &Cli, model: &RobotModel, args: &PlanArgs) -> CliResult {
@@ -270,6 +298,26 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &PlanArgs) -> CliResult {
         recording: recording.map(|p| p.display().to_string()),
     };
     emit(cli.json, &json, || text(&json))
+}
+
+/// A plan from `from` to `to` with every planning option at its default but the objective (the roadmap
+/// built on the spot, as `rbrps plan` does without --roadmap): `execute --replan`'s.
+pub fn plan_between(model: &RobotModel, from: &Pose, to: &Pose, objective: &str) -> Result<Plan, Failure> {
+    #[derive(clap::Parser)]
+    struct Defaults {
+        #[command(flatten)]
+        plan: PlanArgs,
+    }
+    let mut args = <Defaults as clap::Parser>::parse_from(["replan"]).plan;
+    args.objective.objective =
+        <ObjectiveArg as clap::ValueEnum>::from_str(objective, true).unwrap_or(ObjectiveArg::Safe);
+    let maneuver = args.maneuver.options()?;
+    let query_opts = args.objective.apply(model, QueryOptions { maneuver, ..Default::default() })?;
+    let opts =
+        BuildOptions { samples: args.samples, seed: args.seed, maneuver, ..BuildOptions::paper(model) };
+    let roadmap = build_with_progress(model, &opts)?;
+    let route = query(model, &roadmap, from, to, &query_opts).map_err(Failure::task)?;
+    Ok(Plan::from_route(model, from, to, &route))
 }
 
 /// Logs the robot, the roadmap with the route, and the plan played back.

@@ -103,4 +103,34 @@ pub mod refusal {
     pub const BAD_PAIR: u32 = 5;
     /// A SwitchPair arrived in FAULT (reset first).
     pub const IN_FAULT: u32 = 6;
+    /// Another sender owns the rig (`State::owner`): only Stop is taken from anyone else.
+    pub const OWNED: u32 = 7;
+    /// A Stop from another sender ended this sender's run: it must not go on (start again as a new sender).
+    pub const STOPPED: u32 = 8;
+    /// A Reset arrived while the controller was not in FAULT.
+    pub const NOT_IN_FAULT: u32 = 9;
+    /// The command carries no sender (`sender` 0).
+    pub const NO_SENDER: u32 = 10;
+
+    /// Every code with its short name, for messages and logs.
+    pub const NAMED: [(u32, &str); 10] = [
+        (NOT_FINITE, "length not finite"),
+        (OUT_OF_STROKE, "length out of stroke"),
+        (NOT_RUNNING, "no pair free to move (not RUNNING or HOLD)"),
+        (UNKNOWN_KIND, "unknown command kind"),
+        (BAD_PAIR, "bad pair"),
+        (IN_FAULT, "in FAULT"),
+        (OWNED, "another sender owns the rig"),
+        (STOPPED, "this run was stopped"),
+        (NOT_IN_FAULT, "not in FAULT"),
+        (NO_SENDER, "no sender id"),
+    ];
+
+    /// The short name of a code (`"none"` for 0, `"unknown"` for a code this release does not know).
+    pub fn name(code: u32) -> &'static str {
+        if code == NONE {
+            return "none";
+        }
+        NAMED.iter().find(|(c, _)| *c == code).map_or("unknown", |(_, n)| n)
+    }
 }

@@ -35,6 +35,22 @@
 //! 8. The actuators only move in RUNNING, with exactly two brakes commanded released and the rig reporting
 //!    exactly those two not engaged and the other two engaged; on a mismatch they hold, and a mismatch that
 //!    lasts longer than `brake_timeout` is a fault.
+//!
+//! # One owner at a time, and a Stop from anyone
+//!
+//! Every command names its sender. The sender of the SwitchPair that takes the rig out of IDLE owns it;
+//! while it does, only its commands feed the watchdog, and every other sender's Setpoint, SwitchPair, Hold
+//! and Reset is refused (`refusal::OWNED`). The ownership ends with the owner's own Stop, or when the owner
+//! has been silent for longer than the watchdog time while nothing is released (IDLE, FAULT, a Stop's
+//! locking) — a FAULT therefore keeps its owner while it still talks, so nobody else can reset the rig under
+//! a live executor.
+//!
+//! A **Stop** is taken from any sender, at any time, and wins over whatever follows it: it ends the
+//! ownership, the actuators freeze and every brake locks through the safe sequence, a later SwitchPair
+//! waits behind it (it never re-aims the Stop), and when the Stop came from another sender the owner it
+//! ended is remembered (`stopped_owner`): every later command of that sender but Stop is refused
+//! (`refusal::STOPPED`) until it has been silent for the watchdog time, so a stream that did not notice
+//! cannot take the rig back. The locking of a Stop needs nobody to feed the watchdog: it only locks.
 
 pub mod codes;
 #[cfg(test)]
@@ -108,6 +124,8 @@ pub enum Request {
 /// A command as it arrived.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Incoming {
+    /// Who sent it (never 0 for a valid command).
+    pub sender: u64,
     pub sequence: u64,
     pub stamp_ns: u64,
     pub request: Request,
@@ -168,6 +186,29 @@ pub struct Status {
     pub last_refused_sequence: u64,
     pub last_refusal: u32,
     pub ramped: u64,
+    /// The owner's sender id; 0 = nobody owns the rig.
+    pub owner: u64,
+    pub last_sender: u64,
+    pub last_refused_sender: u64,
+    /// The owner the latest Stop from another sender ended, and who sent that Stop (0 = none).
+    pub stopped_owner: u64,
+    pub stopped_by: u64,
+}
+
+/// A sender the controller remembers, and when it last heard from it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Peer {
+    id: u64,
+    heard: Duration,
+}
+
+/// Who may command the rig (module docs: "One owner at a time").
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct Ownership {
+    owner: Option<Peer>,
+    /// The owner a Stop from someone else ended, refused until it falls silent.
+    stopped: Option<Peer>,
+    stopped_by: u64,
 }
 
 /// Where a switch is going: a pair, or all brakes locked (`None`, a Stop).
@@ -207,13 +248,16 @@ pub struct Controller {
     still_since: Option<Duration>,
     mismatch_since: Option<Duration>,
     counters: Counters,
+    owners: Ownership,
 }
 
 #[derive(Debug, Clone, Copy, Default)]
 struct Counters {
+    last_sender: u64,
     last_sequence: u64,
     command_stamp_ns: u64,
     refused: u64,
+    last_refused_sender: u64,
     last_refused_sequence: u64,
     last_refusal: u32,
     ramped: u64,
@@ -238,6 +282,7 @@ impl Controller {
             still_since: None,
             mismatch_since: None,
             counters: Counters::default(),
+            owners: Ownership::default(),
         }
     }
 
@@ -280,21 +325,82 @@ impl Controller {
             last_refused_sequence: c.last_refused_sequence,
             last_refusal: c.last_refusal,
             ramped: c.ramped,
+            owner: self.owners.owner.map_or(0, |p| p.id),
+            last_sender: c.last_sender,
+            last_refused_sender: c.last_refused_sender,
+            stopped_owner: self.owners.stopped.map_or(0, |p| p.id),
+            stopped_by: self.owners.stopped_by,
         }
     }
 
-    /// Takes one command that arrived at `now`. Feeds the watchdog; never changes the output itself.
+    /// Takes one command that arrived at `now`. The owner's commands feed the watchdog; never changes the
+    /// output itself.
     pub fn command(&mut self, now: Duration, cmd: &Incoming) {
-        self.last_command_at = Some(now);
-        self.counters.last_sequence = cmd.sequence;
-        self.counters.command_stamp_ns = cmd.stamp_ns;
+        self.forget_silent(now);
+        let refused_before = self.counters.refused;
+        if let Some(code) = self.admit(now, cmd) {
+            self.refuse(cmd, code);
+            return;
+        }
         match cmd.request {
-            Request::Setpoint(lengths) => self.setpoint(cmd.sequence, lengths),
-            Request::SwitchPair(pair) => self.request_switch(cmd.sequence, Some(pair)),
-            Request::Stop => self.request_switch(cmd.sequence, None),
+            Request::Setpoint(lengths) => self.setpoint(cmd, lengths),
+            Request::SwitchPair(pair) => self.request_switch(cmd, Some(pair)),
+            Request::Stop => self.request_switch(cmd, None),
             Request::Hold => self.hold(),
-            Request::Reset => self.reset(),
-            Request::Malformed(code) => self.refuse(cmd.sequence, code),
+            Request::Reset => self.reset(cmd),
+            Request::Malformed(code) => self.refuse(cmd, code),
+        }
+        if self.counters.refused == refused_before {
+            self.counters.last_sender = cmd.sender;
+            self.counters.last_sequence = cmd.sequence;
+            self.counters.command_stamp_ns = cmd.stamp_ns;
+        }
+    }
+
+    /// Ownership (module docs): `Some(code)` refuses the command before it does anything. Feeds the watchdog
+    /// for the owner (and for anyone while nobody owns the rig), takes the ownership for a SwitchPair, ends
+    /// it for a Stop.
+    fn admit(&mut self, now: Duration, cmd: &Incoming) -> Option<u32> {
+        let id = cmd.sender;
+        let o = &mut self.owners;
+        if cmd.request == Request::Stop {
+            if let Some(owner) = o.owner.take()
+                && owner.id != id
+            {
+                o.stopped = Some(Peer { id: owner.id, heard: now });
+                o.stopped_by = id;
+            }
+            self.last_command_at = Some(now);
+            return None;
+        }
+        if id == 0 {
+            return Some(refusal::NO_SENDER);
+        }
+        if let Some(stopped) = o.stopped.as_mut().filter(|p| p.id == id) {
+            stopped.heard = now;
+            return Some(refusal::STOPPED);
+        }
+        match o.owner.as_mut() {
+            Some(owner) if owner.id != id => return Some(refusal::OWNED),
+            Some(owner) => owner.heard = now,
+            None if matches!(cmd.request, Request::SwitchPair(_)) && self.phase != Phase::Fault => {
+                o.owner = Some(Peer { id, heard: now });
+            }
+            None => {}
+        }
+        self.last_command_at = Some(now);
+        None
+    }
+
+    /// An owner (or a stopped sender) silent for longer than the watchdog time is gone — but only while
+    /// nothing is released: there a silent owner is the watchdog's FAULT, and the FAULT keeps it until then.
+    fn forget_silent(&mut self, now: Duration) {
+        let gone = |p: &Peer| now.saturating_sub(p.heard) > self.cfg.watchdog;
+        if !self.armed() && self.owners.owner.as_ref().is_some_and(gone) {
+            self.owners.owner = None;
+        }
+        if self.owners.stopped.as_ref().is_some_and(gone) {
+            self.owners.stopped = None;
         }
     }
 
@@ -315,18 +421,19 @@ impl Controller {
         }
     }
 
-    fn refuse(&mut self, sequence: u64, code: u32) {
+    fn refuse(&mut self, cmd: &Incoming, code: u32) {
         self.counters.refused += 1;
-        self.counters.last_refused_sequence = sequence;
+        self.counters.last_refused_sender = cmd.sender;
+        self.counters.last_refused_sequence = cmd.sequence;
         self.counters.last_refusal = code;
     }
 
-    fn setpoint(&mut self, sequence: u64, lengths: [f64; LEGS]) {
+    fn setpoint(&mut self, cmd: &Incoming, lengths: [f64; LEGS]) {
         if lengths.iter().any(|l| !l.is_finite()) {
-            return self.refuse(sequence, refusal::NOT_FINITE);
+            return self.refuse(cmd, refusal::NOT_FINITE);
         }
         if (0..LEGS).any(|k| !self.cfg.in_stroke(k, lengths[k])) {
-            return self.refuse(sequence, refusal::OUT_OF_STROKE);
+            return self.refuse(cmd, refusal::OUT_OF_STROKE);
         }
         match self.phase {
             Phase::Running(p) | Phase::Hold(p) => {
@@ -336,24 +443,27 @@ impl Controller {
                     self.goal_ramped = false;
                 }
             }
-            _ => self.refuse(sequence, refusal::NOT_RUNNING),
+            _ => self.refuse(cmd, refusal::NOT_RUNNING),
         }
     }
 
-    fn request_switch(&mut self, sequence: u64, to: Target) {
+    fn request_switch(&mut self, cmd: &Incoming, to: Target) {
         match self.phase {
-            Phase::Fault if to.is_some() => self.refuse(sequence, refusal::IN_FAULT),
+            Phase::Fault if to.is_some() => self.refuse(cmd, refusal::IN_FAULT),
             Phase::Fault => {}
             Phase::Idle if to.is_none() => {}
             Phase::Running(p) | Phase::Hold(p) if Some(p) == to => {}
             Phase::Idle | Phase::Running(_) | Phase::Hold(_) => self.start_switch(to),
             Phase::Switching { to: current, stage, .. } => {
-                // Before any brake has moved the switch can simply aim elsewhere; later the new request
-                // waits until this switch is complete.
-                let (to, next) = match stage {
-                    Stage::Settle => (to, None),
-                    _ if current != to => (current, Some(to)),
-                    _ => (current, None),
+                let (to, next) = match (current, to, stage) {
+                    // A Stop is never re-aimed: a pair waits behind it, a second Stop drops that pair.
+                    (None, None, _) => (None, None),
+                    (None, Some(_), _) => (None, Some(to)),
+                    // Before any brake has moved a switch can simply aim elsewhere, and a Stop can take
+                    // over a switch that is still only locking; later the request waits for the switch.
+                    (Some(_), _, Stage::Settle) | (Some(_), None, Stage::Engage { .. }) => (to, None),
+                    (Some(_), _, _) if current != to => (current, Some(to)),
+                    (Some(_), _, _) => (current, None),
                 };
                 self.phase = Phase::Switching { to, stage, next };
             }
@@ -372,23 +482,33 @@ impl Controller {
         }
     }
 
-    fn reset(&mut self) {
-        if self.phase == Phase::Fault {
-            self.faults = 0;
-            self.phase = Phase::Idle;
-            self.goal = self.output.targets;
-            self.mismatch_since = None;
+    fn reset(&mut self, cmd: &Incoming) {
+        if self.phase != Phase::Fault {
+            return self.refuse(cmd, refusal::NOT_IN_FAULT);
         }
+        self.faults = 0;
+        self.phase = Phase::Idle;
+        self.goal = self.output.targets;
+        self.mismatch_since = None;
     }
 
+    /// Whether brakes may be released (or are about to be): the watchdog watches the owner. The locking
+    /// of a Stop is not armed: it only locks (a switch it waits for only finishes releasing the brakes of
+    /// its pair, with the actuators frozen), and nobody need be there to feed it.
     fn armed(&self) -> bool {
-        matches!(self.phase, Phase::Running(_) | Phase::Hold(_) | Phase::Switching { .. })
+        match self.phase {
+            Phase::Running(_) | Phase::Hold(_) => true,
+            // Armed when the switch ends at a pair; a Stop queued behind a switch only locks after it.
+            Phase::Switching { to, next, .. } => next.unwrap_or(to).is_some(),
+            Phase::Idle | Phase::Fault => false,
+        }
     }
 
     /// One control cycle at `now`: `reading` is what the rig measured, or the fault code of its failure.
     pub fn step(&mut self, now: Duration, reading: Result<&RigReading, u32>) -> RigOutput {
         let dt = self.last_step.map_or(Duration::ZERO, |t| now.saturating_sub(t)).min(self.cfg.max_step);
         self.last_step = Some(now);
+        self.forget_silent(now);
         let reading = match reading {
             Ok(r) => r,
             Err(code) => {
@@ -496,6 +616,13 @@ impl Controller {
                     return;
                 }
                 // Lock what the new pair needs locked; nothing is released in this step.
+                for k in 0..LEGS {
+                    self.output.release[k] &= !locked_in_to(k);
+                }
+                Stage::Engage { since: now }
+            }
+            Stage::Engage { .. } if (0..LEGS).any(|k| self.output.release[k] && locked_in_to(k)) => {
+                // A Stop took over this switch: lock the rest too, and wait for them from now.
                 for k in 0..LEGS {
                     self.output.release[k] &= !locked_in_to(k);
                 }

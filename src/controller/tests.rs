@@ -29,9 +29,13 @@ impl Bench {
     }
 
     fn send(&mut self, request: Request) {
+        self.send_from(1, request);
+    }
+
+    fn send_from(&mut self, sender: u64, request: Request) {
         self.seq += 1;
         self.reset_seen |= request == Request::Reset;
-        let cmd = Incoming { sequence: self.seq, stamp_ns: self.seq, request };
+        let cmd = Incoming { sender, sequence: self.seq, stamp_ns: self.seq, request };
         self.ctl.command(self.now, &cmd);
     }
 
@@ -72,9 +76,21 @@ impl Bench {
 
     /// Locks `pair` from IDLE and waits for RUNNING.
     fn lock(&mut self, pair: LockedPair) {
-        let ok = self.run_until(Request::SwitchPair(pair), 200, |c| c.mode() == Mode::Running);
+        self.lock_from(1, pair);
+    }
+
+    /// `sender` locks `pair` and waits for RUNNING.
+    fn lock_from(&mut self, sender: u64, pair: LockedPair) {
+        let mut ok = false;
+        for _ in 0..200 {
+            self.send_from(sender, Request::SwitchPair(pair));
+            self.cycle();
+            if self.ctl.mode() == Mode::Running && self.ctl.status().pair == Some(pair) {
+                ok = true;
+                break;
+            }
+        }
         assert!(ok, "switch to {pair} did not finish: {:?}", self.ctl.status());
-        assert_eq!(self.ctl.status().pair, Some(pair));
     }
 }
 
@@ -424,8 +440,15 @@ proptest! {
         script in proptest::collection::vec((arb_request(), 0usize..30), 1..60)
     ) {
         let mut b = Bench::new(false);
+        // A Stop's locking needs nobody to feed the watchdog (it only locks) until a pair is asked for again.
+        let mut stopping = false;
         for (request, gap) in script {
             b.send(request);
+            stopping = match request {
+                Request::Stop => true,
+                Request::SwitchPair(_) => false,
+                _ => stopping,
+            };
             let sent_at = b.now;
             for _ in 0..=gap {
                 b.cycle();
@@ -433,9 +456,145 @@ proptest! {
             let status = b.ctl.status();
             prop_assert_eq!(status.faults & fault::JAMMED, 0);
             let silent = b.now - sent_at > b.ctl.config().watchdog;
-            if silent && status.mode != Mode::Idle {
+            if silent && status.mode != Mode::Idle && !stopping {
                 prop_assert_eq!(status.mode, Mode::Fault);
             }
+            if stopping {
+                prop_assert!(matches!(status.mode, Mode::Switching | Mode::Idle | Mode::Fault), "{:?}", status);
+            }
+            stopping &= status.mode == Mode::Switching;
         }
     }
+}
+
+#[test]
+fn a_second_sender_is_refused_while_the_first_owns_the_rig() {
+    let mut b = Bench::new(true);
+    b.lock(pair(1, 2));
+    assert_eq!(b.ctl.status().owner, 1);
+    let goal = b.home().map(|l| l + 0.001);
+    for request in [Request::SwitchPair(pair(3, 4)), Request::Setpoint(goal), Request::Hold, Request::Reset] {
+        b.send(Request::Setpoint(b.home()));
+        b.send_from(2, request);
+        b.cycle();
+        let s = b.ctl.status();
+        assert_eq!(
+            (s.last_refusal, s.last_refused_sender, s.last_refused_sequence),
+            (refusal::OWNED, 2, b.seq)
+        );
+        assert_eq!((s.mode, s.pair, s.owner), (Mode::Running, Some(pair(1, 2)), 1), "{request:?}");
+        assert_eq!(s.last_sender, 1, "the refused command is not the latest applied");
+    }
+    // Only the owner feeds the watchdog: another sender's stream does not keep a silent owner's rig armed.
+    let mut faulted = false;
+    for _ in 0..40 {
+        b.send_from(2, Request::Setpoint(b.home()));
+        faulted |= b.cycle().released_count() == 0 && b.ctl.mode() == Mode::Fault;
+    }
+    assert!(faulted && b.ctl.status().faults & fault::WATCHDOG != 0, "{:?}", b.ctl.status());
+}
+
+#[test]
+fn a_stop_from_another_sender_wins_over_the_owners_stream_that_follows_it() {
+    let mut b = Bench::new(true);
+    b.lock(pair(1, 2));
+    let far = b.home().map(|l| l + 0.004);
+    b.send(Request::Setpoint(far));
+    b.cycles(3);
+    b.send_from(7, Request::Stop);
+    // The owner did not notice: it keeps streaming setpoints and asking for pairs, every cycle.
+    for n in 0..100 {
+        b.send(Request::Setpoint(far));
+        b.send(Request::SwitchPair(pair(3, 4)));
+        let out = b.cycle();
+        let s = b.ctl.status();
+        assert_eq!((s.stopped_owner, s.stopped_by, s.owner), (1, 7, 0));
+        assert_eq!((s.last_refusal, s.last_refused_sender), (refusal::STOPPED, 1));
+        assert!(out.targets[0] < far[0], "a setpoint after the Stop moved the actuators");
+        if n > 60 {
+            assert_eq!((s.mode, out.released_count()), (Mode::Idle, 0));
+        }
+    }
+    assert_eq!(b.ctl.status().faults, 0);
+    // A new sender may take the rig.
+    b.lock_from(8, pair(3, 4));
+    assert_eq!(b.ctl.status().owner, 8);
+}
+
+#[test]
+fn a_stop_takes_over_a_switch_and_a_second_stop_changes_nothing() {
+    for engage_cycles in [0, 2, 5, 9, 12, 14, 16, 18, 22] {
+        let mut b = Bench::new(true);
+        b.lock(pair(1, 2));
+        b.send(Request::SwitchPair(pair(1, 3)));
+        b.cycles(1);
+        for _ in 0..engage_cycles {
+            b.send(Request::SwitchPair(pair(1, 3)));
+            b.cycle();
+        }
+        b.send_from(2, Request::Stop);
+        b.send_from(2, Request::Stop);
+        assert_eq!((b.ctl.status().stopped_owner, b.ctl.status().stopped_by), (1, 2));
+        // Nobody feeds the watchdog from here on: the Stop's locking does not need it (and the stopped
+        // owner, silent, is forgotten after the watchdog time).
+        let done = (0..200).any(|_| {
+            b.cycle();
+            b.ctl.mode() == Mode::Idle
+        });
+        let s = b.ctl.status();
+        assert!(done, "after {engage_cycles} cycles of the switch: {s:?}");
+        assert_eq!((s.output.released_count(), s.faults), (0, 0));
+        b.cycles(40);
+        assert_eq!((b.ctl.mode(), b.ctl.status().faults), (Mode::Idle, 0));
+    }
+}
+
+#[test]
+fn the_owners_own_stop_ends_its_ownership_without_a_latch() {
+    let mut b = Bench::new(true);
+    b.lock(pair(1, 2));
+    assert!(b.run_until(Request::Stop, 200, |c| c.mode() == Mode::Idle));
+    assert_eq!((b.ctl.status().owner, b.ctl.status().stopped_owner), (0, 0));
+    b.lock(pair(3, 4));
+    b.lock_from(1, pair(3, 4));
+}
+
+#[test]
+fn reset_is_refused_outside_fault_and_from_another_sender_while_the_owner_talks() {
+    let mut b = Bench::new(true);
+    b.send_from(2, Request::Reset);
+    b.cycle();
+    let s = b.ctl.status();
+    assert_eq!((s.refused, s.last_refusal, s.mode), (1, refusal::NOT_IN_FAULT, Mode::Idle));
+    b.lock(pair(1, 2));
+    b.ctl.fault(fault::RIG_READ);
+    b.cycle();
+    assert_eq!(b.ctl.mode(), Mode::Fault);
+    // The owner still talks (an executor that has not yet noticed): nobody else may reset the rig.
+    b.send(Request::Setpoint(b.home()));
+    b.send_from(2, Request::Reset);
+    b.cycle();
+    assert_eq!((b.ctl.mode(), b.ctl.status().last_refusal), (Mode::Fault, refusal::OWNED));
+    // Silent for longer than the watchdog: the owner is gone, and the reset works.
+    b.cycles(25);
+    assert_eq!(b.ctl.status().owner, 0);
+    b.send_from(2, Request::Reset);
+    b.cycle();
+    let s = b.ctl.status();
+    assert_eq!((s.mode, s.faults, s.output.released_count(), s.last_sender), (Mode::Idle, 0, 0, 2));
+}
+
+#[test]
+fn a_command_without_a_sender_is_refused_but_a_stop_is_taken_from_anyone() {
+    let mut b = Bench::new(true);
+    b.send_from(0, Request::SwitchPair(pair(1, 2)));
+    b.cycle();
+    assert_eq!((b.ctl.mode(), b.ctl.status().last_refusal), (Mode::Idle, refusal::NO_SENDER));
+    b.lock(pair(1, 2));
+    b.send_from(0, Request::Stop);
+    assert_eq!((b.ctl.status().stopped_owner, b.ctl.status().stopped_by), (1, 0));
+    assert!((0..200).any(|_| {
+        b.cycle();
+        b.ctl.mode() == Mode::Idle
+    }));
 }

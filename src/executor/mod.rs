@@ -28,8 +28,11 @@
 //! - The first item must lock a pair (the controller starts with all brakes locked). At the end the
 //!   executor sends Stop and waits for IDLE (all brakes locked), so the watchdog does not trip.
 //! - Errors are values ([`ExecutorError`]): the controller disappears (no heartbeat change for
-//!   `heartbeat_timeout`, default 100 ms → noticed well within 200 ms), reports FAULT, refuses a command,
-//!   or a switch/arrival times out; on SIGINT/SIGTERM it sends Stop and returns `Interrupted`.
+//!   `heartbeat_timeout`, default 100 ms → noticed well within 200 ms), reports FAULT, refuses a command of
+//!   this executor's, another sender owns the rig (`Owned`, before anything is sent), a Stop from another
+//!   sender ended the run (`Stopped`, noticed on the next state), or a switch/arrival times out; on
+//!   SIGINT/SIGTERM it sends Stop and returns `Interrupted`. It only ever sends its own closing Stop while
+//!   it owns the rig: an executor that was refused never stops somebody else's run.
 //! - Other calls: [`Executor::state`] (latest state), [`Executor::next_state`] (wait for the next one),
 //!   [`Executor::reset`] (leave FAULT — a controller found in FAULT after `connect` makes `run` fail at once),
 //!   [`Executor::stop`] (lock everything, wait for IDLE), [`Executor::send`] (one raw command).
@@ -41,7 +44,7 @@ pub mod from_plan;
 pub use from_plan::{START_TOLERANCE, TrajectoryError, pair_of, pose_by_fk, trajectory_from_plan};
 
 use crate::controller::Mode;
-use crate::ipc::payload::{Command, CommandKind, State};
+use crate::ipc::payload::{Command, CommandKind, State, sender_id};
 use crate::ipc::services::ClientPorts;
 use crate::ipc::{IpcError, IpcSettings};
 use crate::kinematics::LockedPair;
@@ -101,8 +104,12 @@ pub enum ExecutorError {
     ControllerLost { silent_ms: u64, heartbeat: u64 },
     #[error("the controller reports FAULT (fault bits {faults:#x}: {})", crate::controller::fault::names(*faults).join(", "))]
     ControllerFault { faults: u32 },
-    #[error("the controller refused command {sequence} (refusal code {code})")]
+    #[error("the controller refused command {sequence} (refusal code {code}: {})", crate::controller::refusal::name(*code))]
     Refused { sequence: u64, code: u32 },
+    #[error("the rig is owned by another sender ({owner:#x}, process {}): one executor at a time", crate::ipc::payload::sender_pid(*owner))]
+    Owned { owner: u64 },
+    #[error("the run was stopped by another sender ({by:#x}, process {}); every brake locks", crate::ipc::payload::sender_pid(*by))]
+    Stopped { by: u64 },
     #[error("trajectory item {index}: {message}")]
     BadTrajectory { index: usize, message: String },
     #[error("the switch to pair {pair} did not finish within {waited_ms} ms")]
@@ -152,6 +159,7 @@ pub struct Executor {
     ports: ClientPorts,
     options: ExecutorOptions,
     start: Instant,
+    sender: u64,
     sequence: u64,
     latest: State,
     beat_changed: Instant,
@@ -174,6 +182,7 @@ impl Executor {
                     ports,
                     options,
                     start,
+                    sender: sender_id(),
                     sequence: 0,
                     latest: state,
                     beat_changed: now,
@@ -196,6 +205,11 @@ impl Executor {
     /// The latest state received.
     pub fn state(&self) -> &State {
         &self.latest
+    }
+
+    /// This executor's sender id (`Command::sender`).
+    pub fn sender(&self) -> u64 {
+        self.sender
     }
 
     /// Waits for the next state (a new heartbeat). Errors if none comes within the heartbeat time-out.
@@ -238,23 +252,38 @@ impl Executor {
         pair: Option<LockedPair>,
     ) -> Result<u64, ExecutorError> {
         self.sequence += 1;
-        let mut cmd = Command::new(kind, self.sequence, self.start.elapsed().as_nanos() as u64);
+        let mut cmd = Command::new(kind, self.sender, self.sequence, self.start.elapsed().as_nanos() as u64);
         cmd.lengths = lengths;
         cmd.pair = pair.map_or([0, 0], |p| p.one_based().map(|k| k as u8));
         self.ports.send(cmd)?;
         Ok(self.sequence)
     }
 
-    /// The next state, checked: FAULT and new refusals are errors.
+    /// The next state, checked: a Stop from elsewhere, FAULT and new refusals of this executor's commands
+    /// are errors (another sender's refusals are not).
     fn next_checked(&mut self) -> Result<State, ExecutorError> {
         let s = self.next_state()?;
+        if s.stopped_owner == self.sender {
+            return Err(ExecutorError::Stopped { by: s.stopped_by });
+        }
         if s.mode() == Some(Mode::Fault) {
             return Err(ExecutorError::ControllerFault { faults: s.faults });
         }
         if s.refused > self.refused_at_start {
-            return Err(ExecutorError::Refused { sequence: s.last_refused_sequence, code: s.last_refusal });
+            self.refused_at_start = s.refused;
+            if s.last_refused_sender == self.sender {
+                return Err(match s.last_refusal {
+                    crate::controller::refusal::OWNED => ExecutorError::Owned { owner: s.owner },
+                    code => ExecutorError::Refused { sequence: s.last_refused_sequence, code },
+                });
+            }
         }
         Ok(s)
+    }
+
+    /// Whether this executor owns the rig (the latest state says so).
+    fn owns(&self) -> bool {
+        self.latest.owner == self.sender
     }
 
     /// Executes `trajectory`; ends with every brake locked. On any error but a lost controller it first
@@ -265,6 +294,9 @@ impl Executor {
         observer: &mut dyn FnMut(&Progress),
     ) -> Result<ExecutionReport, ExecutorError> {
         validate(trajectory)?;
+        if self.latest.owner != 0 && !self.owns() {
+            return Err(ExecutorError::Owned { owner: self.latest.owner });
+        }
         let sent_before = self.sequence;
         let result = self.stream(trajectory, observer);
         match result {
@@ -280,7 +312,13 @@ impl Executor {
                     ramped: final_state.ramped,
                 })
             }
-            Err(e @ (ExecutorError::ControllerLost { .. } | ExecutorError::ControllerFault { .. })) => Err(e),
+            Err(
+                e @ (ExecutorError::ControllerLost { .. }
+                | ExecutorError::ControllerFault { .. }
+                | ExecutorError::Stopped { .. }
+                | ExecutorError::Owned { .. }),
+            ) => Err(e),
+            Err(e) if self.latest.owner != 0 && !self.owns() => Err(e),
             Err(e) => {
                 // Leave the rig locked and IDLE, feeding the watchdog until it is (a single Stop could
                 // take longer than the watchdog time to complete).

@@ -75,7 +75,7 @@ pub fn decode(cmd: &Command) -> Incoming {
         Some(CommandKind::Reset) => Request::Reset,
         Some(CommandKind::Stop) => Request::Stop,
     };
-    Incoming { sequence: cmd.sequence, stamp_ns: cmd.stamp_ns, request }
+    Incoming { sender: cmd.sender, sequence: cmd.sequence, stamp_ns: cmd.stamp_ns, request }
 }
 
 /// The state message of one cycle.
@@ -104,6 +104,11 @@ pub fn encode(status: &Status, reading: Option<&RigReading>, heartbeat: u64, now
         card_pulses: device.map_or([0; 4], |d| d.pulses),
         card_errors: device.map_or(0, |d| d.errors),
         reserved2: [0; 6],
+        owner: status.owner,
+        last_sender: status.last_sender,
+        last_refused_sender: status.last_refused_sender,
+        stopped_owner: status.stopped_owner,
+        stopped_by: status.stopped_by,
     }
 }
 
@@ -171,11 +176,7 @@ pub fn run<R: Rig>(rig: &mut R, safety: SafetyConfig, options: &LoopOptions) -> 
     let mut cycle = Cycle { rig, controller, ports: &ports, start, heartbeat: 0, last_reading: Some(first) };
     let mut report = LoopReport { dead_nodes_cleaned, ..LoopReport::default() };
     let period = Duration::from_secs_f64(1.0 / options.rate_hz);
-    let result = match options.ticks {
-        Ticks::Precise => precise_loop(&mut cycle, period, options, &mut report),
-        Ticks::Interval => interval_loop(&mut cycle, period, options, &mut report),
-        Ticks::Spin => spin_loop(&mut cycle, period, options, &mut report),
-    };
+    let result = ticking(&mut cycle, period, options, &mut report);
     shut_down(&mut cycle);
     report.final_mode = Some(cycle.controller.mode());
     result.map(|()| report)
@@ -230,98 +231,108 @@ fn tick<R: Rig>(
     Ok(false)
 }
 
-fn precise_loop<R: Rig>(
+/// What one wait ended with.
+enum Wake {
+    /// The next cycle is due.
+    Tick,
+    /// Commands were taken (or nothing happened); not yet time for the cycle.
+    Early,
+    /// SIGINT/SIGTERM: end the loop.
+    Signal,
+}
+
+/// The loop of every tick mode: wait as the mode waits (commands are taken while waiting), run the cycle
+/// when it is due. The modes differ only in [`Waiter::wait`].
+fn ticking<R: Rig>(
     cycle: &mut Cycle<'_, R>,
     period: Duration,
     options: &LoopOptions,
     report: &mut LoopReport,
 ) -> Result<(), IpcError> {
     let waitset = WaitSetBuilder::new().create::<ipc::Service>().iox("create the WaitSet")?;
-    let guard = waitset.attach_notification(&cycle.ports.command_events).iox("attach the listener")?;
+    let commands = waitset.attach_notification(&cycle.ports.command_events).iox("attach the listener")?;
+    let interval = match options.ticks {
+        Ticks::Interval => Some(waitset.attach_interval(period).iox("attach the interval")?),
+        Ticks::Precise | Ticks::Spin => None,
+    };
+    let waiter =
+        Waiter { ticks: options.ticks, waitset: &waitset, commands: &commands, interval: interval.as_ref() };
     let mut next = period;
     loop {
-        let until = next.saturating_sub(cycle.now());
-        if until > Duration::from_millis(1) {
-            let mut failed = None;
-            let result = waitset
-                .wait_and_process_once_with_timeout(
-                    |id| {
-                        if id.has_event_from(&guard) {
-                            failed = cycle.take_commands().err();
-                        }
-                        CallbackProgression::Continue
-                    },
-                    until - Duration::from_millis(1),
-                )
-                .iox("wait in the WaitSet")?;
-            if let Some(e) = failed {
-                return Err(e);
+        match waiter.wait(cycle, next)? {
+            Wake::Signal => return Ok(()),
+            Wake::Early => {}
+            Wake::Tick => {
+                if tick(cycle, report, options, &mut next, period)? {
+                    return Ok(());
+                }
             }
-            if matches!(result, WaitSetRunResult::Interrupt | WaitSetRunResult::TerminationRequest) {
-                return Ok(());
-            }
-            continue;
-        }
-        std::thread::sleep(until);
-        if tick(cycle, report, options, &mut next, period)? {
-            return Ok(());
         }
     }
 }
 
-fn spin_loop<R: Rig>(
-    cycle: &mut Cycle<'_, R>,
-    period: Duration,
-    options: &LoopOptions,
-    report: &mut LoopReport,
-) -> Result<(), IpcError> {
-    let mut next = period;
-    loop {
-        while cycle.now() < next {
-            cycle.take_commands()?;
-            std::hint::spin_loop();
-        }
-        // A zero wait only looks at the signals: SIGINT/SIGTERM end the loop as in the other modes.
-        if cycle.ports.node.wait(Duration::ZERO).is_err() {
-            return Ok(());
-        }
-        if tick(cycle, report, options, &mut next, period)? {
-            return Ok(());
-        }
-    }
+/// How a tick mode waits for the next cycle.
+struct Waiter<'r, 's, 'a> {
+    ticks: Ticks,
+    waitset: &'s WaitSet<ipc::Service>,
+    commands: &'r WaitSetGuard<'s, 'a, ipc::Service>,
+    interval: Option<&'r WaitSetGuard<'s, 'static, ipc::Service>>,
 }
 
-fn interval_loop<R: Rig>(
-    cycle: &mut Cycle<'_, R>,
-    period: Duration,
-    options: &LoopOptions,
-    report: &mut LoopReport,
-) -> Result<(), IpcError> {
-    let waitset = WaitSetBuilder::new().create::<ipc::Service>().iox("create the WaitSet")?;
-    let guard = waitset.attach_notification(&cycle.ports.command_events).iox("attach the listener")?;
-    let tick = waitset.attach_interval(period).iox("attach the interval")?;
-    let mut failed = None;
-    let mut done = false;
-    let result = waitset
-        .wait_and_process(|id| {
-            let step = if id.has_event_from(&guard) {
-                cycle.take_commands()
-            } else if id.has_event_from(&tick) {
-                let at = cycle.now();
-                let r = cycle.run();
-                done = record(report, options, at);
-                r
-            } else {
-                Ok(())
-            };
-            if let Err(e) = step {
-                failed = Some(e);
+impl Waiter<'_, '_, '_> {
+    fn wait<R: Rig>(&self, cycle: &mut Cycle<'_, R>, next: Duration) -> Result<Wake, IpcError> {
+        match self.ticks {
+            Ticks::Spin => {
+                while cycle.now() < next {
+                    cycle.take_commands()?;
+                    std::hint::spin_loop();
+                }
+                // A zero wait only looks at the signals: SIGINT/SIGTERM end the loop as in the other modes.
+                Ok(if cycle.ports.node.wait(Duration::ZERO).is_err() { Wake::Signal } else { Wake::Tick })
             }
-            if failed.is_some() || done { CallbackProgression::Stop } else { CallbackProgression::Continue }
-        })
+            // The WaitSet until 1 ms before the tick (epoll rounds time-outs up to whole ms), then sleep.
+            Ticks::Precise => {
+                let until = next.saturating_sub(cycle.now());
+                if until <= Duration::from_millis(1) {
+                    std::thread::sleep(until);
+                    return Ok(Wake::Tick);
+                }
+                self.wait_in_set(cycle, Some(until - Duration::from_millis(1))).map(|(wake, _)| wake)
+            }
+            Ticks::Interval => {
+                let (wake, ticked) = self.wait_in_set(cycle, None)?;
+                Ok(if ticked { Wake::Tick } else { wake })
+            }
+        }
+    }
+
+    /// One WaitSet wait (with a time-out, or until an attachment fires); takes the commands that woke it.
+    /// Returns how it ended and whether the interval attachment fired.
+    fn wait_in_set<R: Rig>(
+        &self,
+        cycle: &mut Cycle<'_, R>,
+        timeout: Option<Duration>,
+    ) -> Result<(Wake, bool), IpcError> {
+        let mut failed = None;
+        let mut ticked = false;
+        let mut on_event = |id: WaitSetAttachmentId<ipc::Service>| {
+            if id.has_event_from(self.commands) {
+                failed = cycle.take_commands().err();
+            }
+            ticked |= self.interval.is_some_and(|i| id.has_event_from(i));
+            CallbackProgression::Continue
+        };
+        let result = match timeout {
+            Some(t) => self.waitset.wait_and_process_once_with_timeout(&mut on_event, t),
+            None => self.waitset.wait_and_process_once(&mut on_event),
+        }
         .iox("wait in the WaitSet")?;
-    let _ = result;
-    failed.map_or(Ok(()), Err)
+        if let Some(e) = failed {
+            return Err(e);
+        }
+        let signal = matches!(result, WaitSetRunResult::Interrupt | WaitSetRunResult::TerminationRequest);
+        Ok((if signal { Wake::Signal } else { Wake::Early }, ticked))
+    }
 }
 
 #[cfg(test)]
@@ -329,7 +340,7 @@ mod tests {
     use super::*;
 
     fn wire(kind: u32, pair: [u8; 2]) -> Command {
-        let mut c = Command::new(CommandKind::Setpoint, 7, 9);
+        let mut c = Command::new(CommandKind::Setpoint, 5, 7, 9);
         c.kind = kind;
         c.pair = pair;
         c

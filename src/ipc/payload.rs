@@ -9,9 +9,9 @@
 use iceoryx2::prelude::ZeroCopySend;
 
 /// Type name of [`Command`] on the wire; a client in another language must announce exactly this.
-pub const COMMAND_TYPE_NAME: &str = "rbrps::ipc::Command::v1";
+pub const COMMAND_TYPE_NAME: &str = "rbrps::ipc::Command::v2";
 /// Type name of [`State`] on the wire.
-pub const STATE_TYPE_NAME: &str = "rbrps::ipc::State::v2";
+pub const STATE_TYPE_NAME: &str = "rbrps::ipc::State::v3";
 
 /// What a [`Command`] asks for (`Command::kind`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -45,9 +45,9 @@ impl CommandKind {
 
 pub use crate::controller::codes::{Mode, fault, refusal};
 
-/// One command, executor → controller, on `rbrps/<rig>/command`. 56 bytes, alignment 8.
+/// One command, executor → controller, on `rbrps/<rig>/command`. 64 bytes, alignment 8.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("rbrps::ipc::Command::v1")]
+#[type_name("rbrps::ipc::Command::v2")]
 #[repr(C)]
 pub struct Command {
     /// Sender's sequence number; the controller echoes the latest one it processed.
@@ -61,26 +61,51 @@ pub struct Command {
     /// The locked pair, 1-based legs `i < j` (used by SwitchPair only; 0,0 otherwise).
     pub pair: [u8; 2],
     pub reserved: [u8; 2],
+    /// Who sends it: a number unique among the live senders, never 0 ([`sender_id`]: the process id and
+    /// a per-process counter). The controller gives the rig to one sender at a time and names senders in
+    /// its state (`owner`, `last_sender`, `last_refused_sender`, `stopped_owner`, `stopped_by`).
+    pub sender: u64,
 }
 
 impl Command {
-    /// A command of `kind` with zero lengths and no pair.
-    pub fn new(kind: CommandKind, sequence: u64, stamp_ns: u64) -> Self {
-        Self { sequence, stamp_ns, lengths: [0.0; 4], kind: kind as u32, pair: [0, 0], reserved: [0; 2] }
+    /// A command of `kind` from `sender` with zero lengths and no pair.
+    pub fn new(kind: CommandKind, sender: u64, sequence: u64, stamp_ns: u64) -> Self {
+        Self {
+            sequence,
+            stamp_ns,
+            lengths: [0.0; 4],
+            kind: kind as u32,
+            pair: [0, 0],
+            reserved: [0; 2],
+            sender,
+        }
     }
 }
 
-/// The controller's state, controller → everyone, on `rbrps/<rig>/state`, every cycle. 240 bytes,
+/// A new sender id for this process: `pid << 16 | n`, `n` counting the ids this process has taken (from
+/// 1), so every port of every live process has its own and none is 0.
+pub fn sender_id() -> u64 {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+    let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed) & 0xFFFF;
+    (u64::from(std::process::id()) << 16) | n
+}
+
+/// The process id in a sender id made by [`sender_id`] (another client's may mean nothing).
+pub fn sender_pid(sender: u64) -> u64 {
+    sender >> 16
+}
+
+/// The controller's state, controller → everyone, on `rbrps/<rig>/state`, every cycle. 280 bytes,
 /// alignment 8.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("rbrps::ipc::State::v2")]
+#[type_name("rbrps::ipc::State::v3")]
 #[repr(C)]
 pub struct State {
     /// Incremented by one every controller cycle: a reader that sees it stop knows the controller is gone.
     pub heartbeat: u64,
     /// ns since the controller started, taken at the start of the cycle.
     pub stamp_ns: u64,
-    /// Sequence of the latest command processed (applied or refused); 0 before the first.
+    /// Sequence of the latest command applied (not refused; `last_sender` sent it); 0 before the first.
     pub last_sequence: u64,
     /// `stamp_ns` of that command, echoed (round-trip measurement).
     pub command_stamp_ns: u64,
@@ -118,6 +143,17 @@ pub struct State {
     /// The last non-empty error register the card reported while running (Maestro bits); 0 = none.
     pub card_errors: u16,
     pub reserved2: [u8; 6],
+    /// The sender that owns the rig (took it with a SwitchPair from IDLE); 0 = nobody.
+    pub owner: u64,
+    /// The sender of the latest command applied (`last_sequence`).
+    pub last_sender: u64,
+    /// The sender of the latest command refused (`last_refused_sequence`).
+    pub last_refused_sender: u64,
+    /// The owner whose run the latest Stop from another sender ended (its later commands are refused,
+    /// code 8); 0 = none.
+    pub stopped_owner: u64,
+    /// The sender of that Stop.
+    pub stopped_by: u64,
 }
 
 impl Default for State {
@@ -144,6 +180,11 @@ impl Default for State {
             card_pulses: [0; 4],
             card_errors: 0,
             reserved2: [0; 6],
+            owner: 0,
+            last_sender: 0,
+            last_refused_sender: 0,
+            stopped_owner: 0,
+            stopped_by: 0,
         }
     }
 }
@@ -172,10 +213,11 @@ mod tests {
 
     #[test]
     fn layouts_match_the_documented_ones() {
-        assert_eq!((size_of::<Command>(), align_of::<Command>()), (56, 8));
+        assert_eq!((size_of::<Command>(), align_of::<Command>()), (64, 8));
         assert_eq!(offset_of!(Command, kind), 48);
         assert_eq!(offset_of!(Command, pair), 52);
-        assert_eq!((size_of::<State>(), align_of::<State>()), (240, 8));
+        assert_eq!(offset_of!(Command, sender), 56);
+        assert_eq!((size_of::<State>(), align_of::<State>()), (280, 8));
         assert_eq!(offset_of!(State, lengths), 56);
         assert_eq!(offset_of!(State, pose), 152);
         assert_eq!(offset_of!(State, mode), 200);
@@ -183,6 +225,11 @@ mod tests {
         assert_eq!(offset_of!(State, pair), 220);
         assert_eq!(offset_of!(State, card_pulses), 224);
         assert_eq!(offset_of!(State, card_errors), 232);
+        assert_eq!(offset_of!(State, owner), 240);
+        assert_eq!(offset_of!(State, last_sender), 248);
+        assert_eq!(offset_of!(State, last_refused_sender), 256);
+        assert_eq!(offset_of!(State, stopped_owner), 264);
+        assert_eq!(offset_of!(State, stopped_by), 272);
     }
 
     #[test]
@@ -199,5 +246,12 @@ mod tests {
         assert_eq!(CommandKind::from_code(0), None);
         assert_eq!(Mode::from_code(Mode::Fault as u32), Some(Mode::Fault));
         assert_eq!(Mode::from_code(9), None);
+    }
+
+    #[test]
+    fn sender_ids_are_distinct_never_zero_and_name_the_process() {
+        let (a, b) = (sender_id(), sender_id());
+        assert!(a != b && a != 0 && b != 0);
+        assert_eq!(sender_pid(a), u64::from(std::process::id()));
     }
 }

@@ -1,8 +1,8 @@
 //! The services of one rig and the ports each side holds. Both sides open the services through these
 //! functions, so the settings (which iceoryx2 compares when a service is opened) always agree.
 //!
-//! - `rbrps/<rig>/command`: publish-subscribe of [`Command`], up to 4 publishers (the executor, and e.g.
-//!   an emergency-stop tool), 1 subscriber (the controller), buffer 64.
+//! - `rbrps/<rig>/command`: publish-subscribe of [`Command`], up to 8 publishers (the executor, and e.g.
+//!   `rbrps rig stop`; the controller gives the rig to one sender at a time), 1 subscriber (the controller), buffer 64.
 //! - `rbrps/<rig>/state`: publish-subscribe of [`State`], exactly 1 publisher (so a second controller for
 //!   the same rig cannot start), up to 16 subscribers, history 1 (a late subscriber gets the latest state).
 //! - Event services with the same two names: the sender notifies after each sample, so the other side
@@ -48,7 +48,7 @@ fn command_service(
 ) -> Result<publish_subscribe::PortFactory<Svc, Command, ()>, IpcError> {
     node.service_builder(&service_name(&command_service_name(rig))?)
         .publish_subscribe::<Command>()
-        .max_publishers(4)
+        .max_publishers(8)
         .max_subscribers(2)
         .subscriber_max_buffer_size(64)
         .history_size(0)
@@ -73,7 +73,7 @@ fn state_service(
 fn event_service(node: &Node<Svc>, name: &str) -> Result<event::PortFactory<Svc>, IpcError> {
     node.service_builder(&service_name(name)?)
         .event()
-        .max_notifiers(4)
+        .max_notifiers(8)
         .max_listeners(16)
         .open_or_create()
         .iox("open an event service")
@@ -107,6 +107,17 @@ impl ControllerPorts {
     }
 }
 
+/// Whether `state` answers `command`: it names it as the latest command applied or refused, or (a Stop
+/// that ended another sender's run) its sender as the one who stopped it.
+fn answered(state: &State, command: Command) -> bool {
+    let applied = state.last_sender == command.sender && state.last_sequence == command.sequence;
+    let refused =
+        state.last_refused_sender == command.sender && state.last_refused_sequence == command.sequence;
+    let stopped =
+        command.kind == super::payload::CommandKind::Stop as u32 && state.stopped_by == command.sender;
+    applied || refused || stopped
+}
+
 /// What a client (executor, watcher) holds: commands out, state in.
 pub struct ClientPorts {
     pub commands: Publisher<Svc, Command, ()>,
@@ -138,7 +149,8 @@ impl ClientPorts {
     }
 
     /// Sends one command and keeps this sender alive until the controller's state names it as taken or
-    /// refused (`last_sequence` / `last_refused_sequence`), or until `timeout`: a publisher that goes away
+    /// refused (`last_sender`/`last_sequence`, `last_refused_sender`/`last_refused_sequence`, or for a
+    /// Stop that ended someone's run `stopped_by`), or until `timeout`: a publisher that goes away
     /// right after sending can take its sample with it before the controller has connected to it, so a
     /// one-shot sender (a Reset, a Stop from another terminal) must wait for the answer. Returns the state
     /// that answered, `None` on time-out.
@@ -151,7 +163,7 @@ impl ClientPorts {
         self.send(command)?;
         loop {
             if let Some(state) = self.latest_state()?
-                && (state.last_sequence == command.sequence || state.last_refused_sequence == command.sequence)
+                && (answered(&state, command))
             {
                 return Ok(Some(state));
             }

@@ -101,8 +101,17 @@ impl RigRun {
 pub fn send(u: &Universe, kind: CommandKind, sequence: u64) {
     let config = u.settings.config().unwrap();
     let ports = rbrps::ipc::services::ClientPorts::open(&config, &u.settings.rig, "test-sender").unwrap();
-    let answer = ports.send_confirmed(Command::new(kind, sequence, 0), Duration::from_secs(2)).unwrap();
-    assert!(answer.is_some(), "the controller never answered the {kind:?} numbered {sequence}");
+    // An executor that just ended owns the rig until it has been silent for the watchdog time.
+    let since = Instant::now();
+    while ports.latest_state().unwrap().is_none_or(|s| s.owner != 0) {
+        assert!(since.elapsed() < Duration::from_secs(2), "the rig stayed owned");
+        ports.wait_state_event(Duration::from_millis(10)).unwrap();
+    }
+    let command = Command::new(kind, rbrps::ipc::payload::sender_id(), sequence, 0);
+    let answer = ports.send_confirmed(command, Duration::from_secs(2)).unwrap();
+    let answer =
+        answer.unwrap_or_else(|| panic!("the controller never answered the {kind:?} numbered {sequence}"));
+    assert!(answer.last_refused_sequence != sequence, "the {kind:?} was refused: {answer:?}");
 }
 
 /// Whether a state shows a healthy IDLE: every brake commanded locked and engaged, no fault, lengths read.
