@@ -518,7 +518,7 @@ fn a_controller_in_fault_is_reported_with_what_to_do() {
         "in FAULT",
         &out,
         true,
-        &["the controller is in FAULT (watchdog)", "restart `rbrps controller`", "Reset"],
+        &["the controller is in FAULT (watchdog)", "`rbrps rig reset`", "--replan"],
     )
     .unwrap();
     assert_eq!(json["faults"], serde_json::json!(["watchdog"]));

@@ -328,7 +328,9 @@ fn execute_replan_goes_on_from_where_a_stop_left_the_rig() {
     let w = u.watcher();
     w.wait_alive();
     let mut exec = execute(&u, default_plan());
-    wait_driving(&w, exec.0.id());
+    let start = wait_driving(&w, exec.0.id()).lengths;
+    // Far enough from the plan's start that the rig is clearly not there any more (execute allows 1 mm).
+    w.watch(Duration::from_secs(30), |s, _| (0..4).any(|k| (s.lengths[k] - start[k]).abs() > 5e-3));
     let (status, _, err, _) = run(&u, &["rig", "stop"]);
     assert!(status.success(), "{err}");
     watch_exit(&w, &mut exec, |s| s.mode == 0 && s.all_locked());

@@ -421,7 +421,9 @@ fn refused(cli: &Cli, mut json: OneShotJson, message: String) -> CliResult {
 
 fn stop(cli: &Cli, mut console: Console) -> CliResult {
     let since = Instant::now();
-    let (sender, _) = console.send(CommandKind::Stop)?;
+    let (sender, answer) = console.send(CommandKind::Stop)?;
+    // The run this Stop ended, as its answer names it (the controller forgets a silent stopped sender).
+    let ended = (answer.stopped_by == sender).then_some(answer.stopped_owner).filter(|&o| o != 0);
     // Done when every brake is commanded locked and reported engaged (IDLE, or FAULT which locks them too).
     let mut state = console.latest;
     while !(state.all_locked() && matches!(Mode::from_code(state.mode), Some(Mode::Idle | Mode::Fault))) {
@@ -439,7 +441,6 @@ fn stop(cli: &Cli, mut console: Console) -> CliResult {
         }
     }
     let mut json = one_shot_json(&console, true, since);
-    let ended = (state.stopped_by == sender).then_some(state.stopped_owner).filter(|&o| o != 0);
     json.stopped_owner = ended.and_then(sender_json);
     emit(cli.json, &json, || {
         let run =
