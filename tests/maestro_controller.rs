@@ -324,6 +324,34 @@ fn a_killed_executor_trips_the_watchdog_and_the_card_locks_every_brake() {
 }
 
 #[test]
+fn rig_stop_mid_drive_locks_the_card_through_the_safe_sequence_and_ends_the_run() {
+    let rig = Rig::make("maestop");
+    let (controller, watcher, executor) = mid_run(&rig);
+    // Mid-drive: RUNNING with the targets moving.
+    let mut last: Option<State> = None;
+    watcher.watch(Duration::from_secs(20), |s, _| {
+        let moving = last.is_some_and(|l| l.targets != s.targets);
+        last = Some(*s);
+        s.mode == 1 && moving
+    });
+    let (status, out, err) = rig.u.spawn(&["rig", "stop", "--json"]).wait(Duration::from_secs(10));
+    assert!(status.success(), "rig stop: {out} {err}");
+    let stopped: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(stopped["stopped_owner"]["pid"].as_u64(), Some(u64::from(executor.0.id())), "{stopped}");
+    let (status, out, _) = executor.wait(Duration::from_secs(5));
+    assert_eq!(status.code(), Some(1), "{out}");
+    assert!(out.contains("stopped by"), "{out}");
+    let states = watcher.watch(Duration::from_secs(5), |s, _| s.mode == 0 && s.all_locked());
+    assert_eq!(states.last().unwrap().faults, 0, "{:?}", states.last());
+    assert!(BRAKES.iter().all(|&c| rig.emu.target(c) < 6000), "a brake output is still high");
+    // A Stop is no fault: the card got every brake locked through the safe sequence (at rest, after the
+    // settle margin), never a target off the demo's path — the wire rules with no stop exemption.
+    rig.check_byte_stream(LONG, None);
+    drop(watcher);
+    rig.stop(controller);
+}
+
+#[test]
 fn a_leg_with_declared_feedback_reports_its_potentiometer_as_the_measured_length() {
     let rig = Rig::make("maefeedback");
     // Leg 1's potentiometer on analog channel 8: raw 100 at the stroke minimum, 900 at the maximum; it reads
