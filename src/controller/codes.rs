@@ -1,5 +1,7 @@
-//! The codes the controller reports: its mode, the fault bits and the refusal reasons. They are part of
-//! the wire format (`docs/ipc.md`); the numbers never change meaning.
+//! The codes the controller reports: its mode, its faults ([`Faults`], a set of bits) and why it refused a
+//! command ([`Refusal`]). The controller works with these types; their numbers are the wire format
+//! (`docs/ipc.md`) and never change meaning. The `fault` and `refusal` modules are the wire's `u32` view,
+//! for code that reads a `State`.
 
 /// Controller mode (`State::mode`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -41,96 +43,218 @@ impl Mode {
     }
 }
 
-/// Bits of `State::faults`.
-pub mod fault {
+/// The faults the controller latches until Reset: a set of bits (`State::faults` on the wire).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
+pub struct Faults(u32);
+
+impl Faults {
+    pub const NONE: Self = Self(0);
     /// No command for longer than the watchdog time while brakes were released.
-    pub const WATCHDOG: u32 = 1 << 0;
+    pub const WATCHDOG: Self = Self(1 << 0);
     /// The rig could not be read (serial fault, device gone).
-    pub const RIG_READ: u32 = 1 << 1;
+    pub const RIG_READ: Self = Self(1 << 1);
     /// The rig refused or failed to take an output.
-    pub const RIG_APPLY: u32 = 1 << 2;
+    pub const RIG_APPLY: Self = Self(1 << 2);
     /// The simulated rig lost the platform pose (forward kinematics failed: singular or no convergence).
-    pub const TRACKING: u32 = 1 << 3;
+    pub const TRACKING: Self = Self(1 << 3);
     /// The actuators moved while the structure was rigid (not exactly two legs free).
-    pub const JAMMED: u32 = 1 << 4;
+    pub const JAMMED: Self = Self(1 << 4);
     /// A brake did not report engaged/released within its time-out.
-    pub const BRAKE_TIMEOUT: u32 = 1 << 5;
+    pub const BRAKE_TIMEOUT: Self = Self(1 << 5);
     /// A measured length is further from its target than the following tolerance.
-    pub const FOLLOWING: u32 = 1 << 6;
+    pub const FOLLOWING: Self = Self(1 << 6);
     /// The rig reported a length that is NaN, infinite or outside the stroke.
-    pub const BAD_READING: u32 = 1 << 7;
+    pub const BAD_READING: Self = Self(1 << 7);
     /// The servo card reported an error (serial or protocol error: it may have sent its outputs home).
-    pub const CARD_ERROR: u32 = 1 << 8;
+    pub const CARD_ERROR: Self = Self(1 << 8);
     /// The link to the rig is gone (port closed, card unplugged); the controller stops after publishing it.
-    pub const RIG_LOST: u32 = 1 << 9;
+    pub const RIG_LOST: Self = Self(1 << 9);
     /// The serial link answered late, short, garbled or implausibly: every brake locked, no reading trusted
     /// until the link is back in step; Reset works once it is.
-    pub const LINK: u32 = 1 << 10;
+    pub const LINK: Self = Self(1 << 10);
 
-    /// Every bit with its short name, for messages and logs.
-    pub const NAMED: [(u32, &str); 11] = [
-        (WATCHDOG, "watchdog"),
-        (RIG_READ, "rig read"),
-        (RIG_APPLY, "rig apply"),
-        (TRACKING, "tracking"),
-        (JAMMED, "jammed"),
-        (BRAKE_TIMEOUT, "brake time-out"),
-        (FOLLOWING, "following"),
-        (BAD_READING, "bad reading"),
-        (CARD_ERROR, "servo card error"),
-        (RIG_LOST, "rig lost"),
-        (LINK, "serial link out of step"),
+    /// Every fault with its short name, for messages and logs.
+    pub const NAMED: [(Self, &'static str); 11] = [
+        (Self::WATCHDOG, "watchdog"),
+        (Self::RIG_READ, "rig read"),
+        (Self::RIG_APPLY, "rig apply"),
+        (Self::TRACKING, "tracking"),
+        (Self::JAMMED, "jammed"),
+        (Self::BRAKE_TIMEOUT, "brake time-out"),
+        (Self::FOLLOWING, "following"),
+        (Self::BAD_READING, "bad reading"),
+        (Self::CARD_ERROR, "servo card error"),
+        (Self::RIG_LOST, "rig lost"),
+        (Self::LINK, "serial link out of step"),
     ];
 
-    /// The names of the bits set in `bits`.
-    pub fn names(bits: u32) -> Vec<&'static str> {
-        NAMED.iter().filter(|(bit, _)| bits & bit != 0).map(|(_, name)| *name).collect()
+    /// The wire bits.
+    pub const fn bits(self) -> u32 {
+        self.0
+    }
+
+    /// The set a wire value names (bits this release does not know are kept, and have no name).
+    pub const fn from_bits(bits: u32) -> Self {
+        Self(bits)
+    }
+
+    pub const fn is_empty(self) -> bool {
+        self.0 == 0
+    }
+
+    /// Whether every fault of `other` is in this set.
+    pub const fn contains(self, other: Self) -> bool {
+        self.0 & other.0 == other.0
+    }
+
+    /// The names of the faults in this set.
+    pub fn names(self) -> Vec<&'static str> {
+        Self::NAMED.iter().filter(|(f, _)| self.0 & f.0 != 0).map(|(_, name)| *name).collect()
     }
 }
 
-/// Codes of `State::last_refusal`: why the latest refused command was refused.
-pub mod refusal {
-    pub const NONE: u32 = 0;
-    /// A setpoint length is NaN or infinite.
-    pub const NOT_FINITE: u32 = 1;
-    /// A setpoint length lies outside its leg's stroke.
-    pub const OUT_OF_STROKE: u32 = 2;
-    /// A setpoint arrived while no pair was free to move (IDLE, SWITCHING, FAULT).
-    pub const NOT_RUNNING: u32 = 3;
-    /// `kind` is not one of the known codes.
-    pub const UNKNOWN_KIND: u32 = 4;
-    /// `pair` is not two different legs from 1 to 4.
-    pub const BAD_PAIR: u32 = 5;
-    /// A SwitchPair arrived in FAULT (reset first).
-    pub const IN_FAULT: u32 = 6;
-    /// Another sender owns the rig (`State::owner`): only Stop is taken from anyone else.
-    pub const OWNED: u32 = 7;
-    /// A Stop from another sender ended this sender's run: it must not go on (start again as a new sender).
-    pub const STOPPED: u32 = 8;
-    /// A Reset arrived while the controller was not in FAULT.
-    pub const NOT_IN_FAULT: u32 = 9;
-    /// The command carries no sender (`sender` 0).
-    pub const NO_SENDER: u32 = 10;
+impl std::ops::BitOr for Faults {
+    type Output = Self;
+    fn bitor(self, other: Self) -> Self {
+        Self(self.0 | other.0)
+    }
+}
 
-    /// Every code with its short name, for messages and logs.
-    pub const NAMED: [(u32, &str); 10] = [
-        (NOT_FINITE, "length not finite"),
-        (OUT_OF_STROKE, "length out of stroke"),
-        (NOT_RUNNING, "no pair free to move (not RUNNING or HOLD)"),
-        (UNKNOWN_KIND, "unknown command kind"),
-        (BAD_PAIR, "bad pair"),
-        (IN_FAULT, "in FAULT"),
-        (OWNED, "another sender owns the rig"),
-        (STOPPED, "this run was stopped"),
-        (NOT_IN_FAULT, "not in FAULT"),
-        (NO_SENDER, "no sender id"),
+impl std::ops::BitOrAssign for Faults {
+    fn bitor_assign(&mut self, other: Self) {
+        self.0 |= other.0;
+    }
+}
+
+/// Why the controller refused a command (`State::last_refusal` on the wire, 0 = none).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u32)]
+pub enum Refusal {
+    /// A setpoint length is NaN or infinite.
+    NotFinite = 1,
+    /// A setpoint length lies outside its leg's stroke.
+    OutOfStroke = 2,
+    /// A setpoint arrived while no pair was free to move (IDLE, SWITCHING, FAULT).
+    NotRunning = 3,
+    /// `kind` is not one of the known codes.
+    UnknownKind = 4,
+    /// `pair` is not two different legs from 1 to 4.
+    BadPair = 5,
+    /// A SwitchPair arrived in FAULT (reset first).
+    InFault = 6,
+    /// Another sender owns the rig (`State::owner`): only Stop is taken from anyone else.
+    Owned = 7,
+    /// A Stop from another sender ended this sender's run: it must not go on (start again as a new sender).
+    Stopped = 8,
+    /// A Reset arrived while the controller was not in FAULT.
+    NotInFault = 9,
+    /// The command carries no sender (`sender` 0).
+    NoSender = 10,
+}
+
+impl Refusal {
+    pub const ALL: [Self; 10] = [
+        Self::NotFinite,
+        Self::OutOfStroke,
+        Self::NotRunning,
+        Self::UnknownKind,
+        Self::BadPair,
+        Self::InFault,
+        Self::Owned,
+        Self::Stopped,
+        Self::NotInFault,
+        Self::NoSender,
     ];
+
+    /// The wire code.
+    pub const fn code(self) -> u32 {
+        self as u32
+    }
+
+    /// The refusal a wire code names (`None` for 0 and for codes this release does not know).
+    pub fn from_code(code: u32) -> Option<Self> {
+        Self::ALL.into_iter().find(|r| r.code() == code)
+    }
+
+    /// Short name, for messages and logs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::NotFinite => "length not finite",
+            Self::OutOfStroke => "length out of stroke",
+            Self::NotRunning => "no pair free to move (not RUNNING or HOLD)",
+            Self::UnknownKind => "unknown command kind",
+            Self::BadPair => "bad pair",
+            Self::InFault => "in FAULT",
+            Self::Owned => "another sender owns the rig",
+            Self::Stopped => "this run was stopped",
+            Self::NotInFault => "not in FAULT",
+            Self::NoSender => "no sender id",
+        }
+    }
+}
+
+/// The fault bits as the wire carries them (`State::faults`), for clients reading a state.
+pub mod fault {
+    use super::Faults;
+
+    pub const WATCHDOG: u32 = Faults::WATCHDOG.bits();
+    pub const RIG_READ: u32 = Faults::RIG_READ.bits();
+    pub const RIG_APPLY: u32 = Faults::RIG_APPLY.bits();
+    pub const TRACKING: u32 = Faults::TRACKING.bits();
+    pub const JAMMED: u32 = Faults::JAMMED.bits();
+    pub const BRAKE_TIMEOUT: u32 = Faults::BRAKE_TIMEOUT.bits();
+    pub const FOLLOWING: u32 = Faults::FOLLOWING.bits();
+    pub const BAD_READING: u32 = Faults::BAD_READING.bits();
+    pub const CARD_ERROR: u32 = Faults::CARD_ERROR.bits();
+    pub const RIG_LOST: u32 = Faults::RIG_LOST.bits();
+    pub const LINK: u32 = Faults::LINK.bits();
+
+    /// The names of the bits set in `bits`.
+    pub fn names(bits: u32) -> Vec<&'static str> {
+        Faults::from_bits(bits).names()
+    }
+}
+
+/// The refusal codes as the wire carries them (`State::last_refusal`), for clients reading a state.
+pub mod refusal {
+    use super::Refusal;
+
+    pub const NONE: u32 = 0;
+    pub const NOT_FINITE: u32 = Refusal::NotFinite.code();
+    pub const OUT_OF_STROKE: u32 = Refusal::OutOfStroke.code();
+    pub const NOT_RUNNING: u32 = Refusal::NotRunning.code();
+    pub const UNKNOWN_KIND: u32 = Refusal::UnknownKind.code();
+    pub const BAD_PAIR: u32 = Refusal::BadPair.code();
+    pub const IN_FAULT: u32 = Refusal::InFault.code();
+    pub const OWNED: u32 = Refusal::Owned.code();
+    pub const STOPPED: u32 = Refusal::Stopped.code();
+    pub const NOT_IN_FAULT: u32 = Refusal::NotInFault.code();
+    pub const NO_SENDER: u32 = Refusal::NoSender.code();
 
     /// The short name of a code (`"none"` for 0, `"unknown"` for a code this release does not know).
     pub fn name(code: u32) -> &'static str {
-        if code == NONE {
-            return "none";
+        match Refusal::from_code(code) {
+            Some(r) => r.name(),
+            None if code == NONE => "none",
+            None => "unknown",
         }
-        NAMED.iter().find(|(c, _)| *c == code).map_or("unknown", |(_, n)| n)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wire_codes_round_trip_and_keep_their_numbers() {
+        for r in Refusal::ALL {
+            assert_eq!(Refusal::from_code(r.code()), Some(r));
+        }
+        assert_eq!(Refusal::from_code(0), None);
+        assert_eq!((refusal::OWNED, refusal::NO_SENDER, fault::LINK), (7, 10, 0x400));
+        let f = Faults::WATCHDOG | Faults::LINK;
+        assert!(f.contains(Faults::LINK) && !f.contains(Faults::JAMMED));
+        assert_eq!(Faults::from_bits(f.bits()), f);
+        assert_eq!(fault::names(f.bits() | 1 << 20), ["watchdog", "serial link out of step"]);
     }
 }

@@ -20,7 +20,7 @@
 //!    transition the targets do not change. The one exception is a fault (below): locking all brakes at
 //!    once is the safe reaction even if an actuator is still finishing its last step (≤ speed × one cycle).
 //! 4. **Watchdog.** In every mode where brakes may be released (RUNNING, HOLD, SWITCHING), more than
-//!    `watchdog` without any command → FAULT (`fault::WATCHDOG`). Any well-formed or malformed command feeds
+//!    `watchdog` without any command → FAULT (`Faults::WATCHDOG`). Any well-formed or malformed command feeds
 //!    it: it watches the liveness of the sender, not its good sense.
 //! 5. **FAULT** (watchdog, rig error, bad reading, following error, brake time-out): all brakes locked at
 //!    once, the actuator targets held where they are (the last target sent, so nothing jumps), faults
@@ -40,7 +40,7 @@
 //!
 //! Every command names its sender. The sender of the SwitchPair that takes the rig out of IDLE owns it;
 //! while it does, only its commands feed the watchdog, and every other sender's Setpoint, SwitchPair, Hold
-//! and Reset is refused (`refusal::OWNED`). The ownership ends with the owner's own Stop, or when the owner
+//! and Reset is refused (`Refusal::Owned`). The ownership ends with the owner's own Stop, or when the owner
 //! has been silent for longer than the watchdog time while nothing is released (IDLE, FAULT, a Stop's
 //! locking) — a FAULT therefore keeps its owner while it still talks, so nobody else can reset the rig under
 //! a live executor.
@@ -49,14 +49,14 @@
 //! ownership, the actuators freeze and every brake locks through the safe sequence, a later SwitchPair
 //! waits behind it (it never re-aims the Stop), and when the Stop came from another sender the owner it
 //! ended is remembered (`stopped_owner`): every later command of that sender but Stop is refused
-//! (`refusal::STOPPED`) until it has been silent for the watchdog time, so a stream that did not notice
+//! (`Refusal::Stopped`) until it has been silent for the watchdog time, so a stream that did not notice
 //! cannot take the rig back. The locking of a Stop needs nobody to feed the watchdog: it only locks.
 
 pub mod codes;
 #[cfg(test)]
 mod tests;
 
-pub use codes::{Mode, fault, refusal};
+pub use codes::{Faults, Mode, Refusal, fault, refusal};
 
 use crate::kinematics::LockedPair;
 use crate::model::{LEGS, RobotModel};
@@ -117,8 +117,8 @@ pub enum Request {
     Hold,
     Reset,
     Stop,
-    /// A command that could not be decoded; the [`refusal`] code says why.
-    Malformed(u32),
+    /// A command that could not be decoded, and why.
+    Malformed(Refusal),
 }
 
 /// A command as it arrived.
@@ -175,7 +175,7 @@ pub struct DeviceReport {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Status {
     pub mode: Mode,
-    pub faults: u32,
+    pub faults: Faults,
     /// The locked pair when exactly two brakes are commanded released.
     pub pair: Option<LockedPair>,
     pub output: RigOutput,
@@ -184,7 +184,7 @@ pub struct Status {
     pub command_stamp_ns: u64,
     pub refused: u64,
     pub last_refused_sequence: u64,
-    pub last_refusal: u32,
+    pub last_refusal: Option<Refusal>,
     pub ramped: u64,
     /// The owner's sender id; 0 = nobody owns the rig.
     pub owner: u64,
@@ -242,7 +242,7 @@ pub struct Controller {
     output: RigOutput,
     goal: [f64; LEGS],
     goal_ramped: bool,
-    faults: u32,
+    faults: Faults,
     last_command_at: Option<Duration>,
     last_step: Option<Duration>,
     still_since: Option<Duration>,
@@ -259,7 +259,7 @@ struct Counters {
     refused: u64,
     last_refused_sender: u64,
     last_refused_sequence: u64,
-    last_refusal: u32,
+    last_refusal: Option<Refusal>,
     ramped: u64,
 }
 
@@ -276,7 +276,7 @@ impl Controller {
             output: RigOutput { targets, release: [false; LEGS] },
             goal: targets,
             goal_ramped: false,
-            faults: 0,
+            faults: Faults::NONE,
             last_command_at: None,
             last_step: None,
             still_since: None,
@@ -360,7 +360,7 @@ impl Controller {
     /// Ownership (module docs): `Some(code)` refuses the command before it does anything. Feeds the watchdog
     /// for the owner (and for anyone while nobody owns the rig), takes the ownership for a SwitchPair, ends
     /// it for a Stop.
-    fn admit(&mut self, now: Duration, cmd: &Incoming) -> Option<u32> {
+    fn admit(&mut self, now: Duration, cmd: &Incoming) -> Option<Refusal> {
         let id = cmd.sender;
         let o = &mut self.owners;
         if cmd.request == Request::Stop {
@@ -374,14 +374,14 @@ impl Controller {
             return None;
         }
         if id == 0 {
-            return Some(refusal::NO_SENDER);
+            return Some(Refusal::NoSender);
         }
         if let Some(stopped) = o.stopped.as_mut().filter(|p| p.id == id) {
             stopped.heard = now;
-            return Some(refusal::STOPPED);
+            return Some(Refusal::Stopped);
         }
         match o.owner.as_mut() {
-            Some(owner) if owner.id != id => return Some(refusal::OWNED),
+            Some(owner) if owner.id != id => return Some(Refusal::Owned),
             Some(owner) => owner.heard = now,
             None if matches!(cmd.request, Request::SwitchPair(_)) && self.phase != Phase::Fault => {
                 o.owner = Some(Peer { id, heard: now });
@@ -405,7 +405,7 @@ impl Controller {
     }
 
     /// Latches a fault found outside the step (e.g. the rig refused the output).
-    pub fn fault(&mut self, code: u32) {
+    pub fn fault(&mut self, code: Faults) {
         self.faults |= code;
         self.phase = Phase::Fault;
         self.output.release = [false; LEGS];
@@ -421,19 +421,19 @@ impl Controller {
         }
     }
 
-    fn refuse(&mut self, cmd: &Incoming, code: u32) {
+    fn refuse(&mut self, cmd: &Incoming, code: Refusal) {
         self.counters.refused += 1;
         self.counters.last_refused_sender = cmd.sender;
         self.counters.last_refused_sequence = cmd.sequence;
-        self.counters.last_refusal = code;
+        self.counters.last_refusal = Some(code);
     }
 
     fn setpoint(&mut self, cmd: &Incoming, lengths: [f64; LEGS]) {
         if lengths.iter().any(|l| !l.is_finite()) {
-            return self.refuse(cmd, refusal::NOT_FINITE);
+            return self.refuse(cmd, Refusal::NotFinite);
         }
         if (0..LEGS).any(|k| !self.cfg.in_stroke(k, lengths[k])) {
-            return self.refuse(cmd, refusal::OUT_OF_STROKE);
+            return self.refuse(cmd, Refusal::OutOfStroke);
         }
         match self.phase {
             Phase::Running(p) | Phase::Hold(p) => {
@@ -443,13 +443,13 @@ impl Controller {
                     self.goal_ramped = false;
                 }
             }
-            _ => self.refuse(cmd, refusal::NOT_RUNNING),
+            _ => self.refuse(cmd, Refusal::NotRunning),
         }
     }
 
     fn request_switch(&mut self, cmd: &Incoming, to: Target) {
         match self.phase {
-            Phase::Fault if to.is_some() => self.refuse(cmd, refusal::IN_FAULT),
+            Phase::Fault if to.is_some() => self.refuse(cmd, Refusal::InFault),
             Phase::Fault => {}
             Phase::Idle if to.is_none() => {}
             Phase::Running(p) | Phase::Hold(p) if Some(p) == to => {}
@@ -484,9 +484,9 @@ impl Controller {
 
     fn reset(&mut self, cmd: &Incoming) {
         if self.phase != Phase::Fault {
-            return self.refuse(cmd, refusal::NOT_IN_FAULT);
+            return self.refuse(cmd, Refusal::NotInFault);
         }
-        self.faults = 0;
+        self.faults = Faults::NONE;
         self.phase = Phase::Idle;
         self.goal = self.output.targets;
         self.mismatch_since = None;
@@ -505,7 +505,7 @@ impl Controller {
     }
 
     /// One control cycle at `now`: `reading` is what the rig measured, or the fault code of its failure.
-    pub fn step(&mut self, now: Duration, reading: Result<&RigReading, u32>) -> RigOutput {
+    pub fn step(&mut self, now: Duration, reading: Result<&RigReading, Faults>) -> RigOutput {
         let dt = self.last_step.map_or(Duration::ZERO, |t| now.saturating_sub(t)).min(self.cfg.max_step);
         self.last_step = Some(now);
         self.forget_silent(now);
@@ -533,23 +533,23 @@ impl Controller {
     }
 
     /// The fault this cycle's reading or timing shows, if any.
-    fn check(&self, now: Duration, reading: &RigReading) -> Option<u32> {
+    fn check(&self, now: Duration, reading: &RigReading) -> Option<Faults> {
         let slack = self.cfg.following_tolerance;
         let bad = (0..LEGS).any(|k| {
             let l = reading.lengths[k];
             !l.is_finite() || l < self.cfg.stroke[k][0] - slack || l > self.cfg.stroke[k][1] + slack
         });
         if bad {
-            return Some(fault::BAD_READING);
+            return Some(Faults::BAD_READING);
         }
         if !self.armed() {
             return None;
         }
         if self.last_command_at.is_none_or(|t| now.saturating_sub(t) > self.cfg.watchdog) {
-            return Some(fault::WATCHDOG);
+            return Some(Faults::WATCHDOG);
         }
         let following = (0..LEGS).any(|k| (reading.lengths[k] - self.output.targets[k]).abs() > slack);
-        following.then_some(fault::FOLLOWING)
+        following.then_some(Faults::FOLLOWING)
     }
 
     fn at_rest(&self, reading: &RigReading) -> bool {
@@ -574,7 +574,7 @@ impl Controller {
         if !brakes_ok {
             let since = *self.mismatch_since.get_or_insert(now);
             if now.saturating_sub(since) > self.cfg.brake_timeout {
-                self.fault(fault::BRAKE_TIMEOUT);
+                self.fault(Faults::BRAKE_TIMEOUT);
             }
             return;
         }
@@ -652,7 +652,7 @@ impl Controller {
 
     fn check_brake_timeout(&mut self, now: Duration, since: Duration) {
         if now.saturating_sub(since) > self.cfg.brake_timeout {
-            self.fault(fault::BRAKE_TIMEOUT);
+            self.fault(Faults::BRAKE_TIMEOUT);
         }
     }
 

@@ -154,7 +154,7 @@ fn starts_idle_all_locked_and_refuses_setpoints() {
     b.send(Request::Setpoint(home.map(|l| l + 0.001)));
     b.cycles(3);
     let s = b.ctl.status();
-    assert_eq!((s.mode, s.refused, s.last_refusal), (Mode::Idle, 1, refusal::NOT_RUNNING));
+    assert_eq!((s.mode, s.refused, s.last_refusal), (Mode::Idle, 1, Some(Refusal::NotRunning)));
     assert_eq!(s.output.released_count(), 0);
     assert_eq!(s.output.targets, home);
 }
@@ -230,7 +230,7 @@ fn setpoints_during_a_switch_are_refused() {
     b.send(Request::Setpoint(target));
     b.cycle();
     let s = b.ctl.status();
-    assert_eq!((s.refused, s.last_refusal), (1, refusal::NOT_RUNNING));
+    assert_eq!((s.refused, s.last_refusal), (1, Some(Refusal::NotRunning)));
     assert_ne!(s.goal, target);
 }
 
@@ -241,11 +241,11 @@ fn nan_infinite_and_out_of_stroke_setpoints_are_refused_and_counted() {
     let home = b.home();
     let stroke = b.ctl.config().stroke;
     let bad = [
-        ([f64::NAN, home[1], home[2], home[3]], refusal::NOT_FINITE),
-        ([home[0], f64::INFINITY, home[2], home[3]], refusal::NOT_FINITE),
-        ([home[0], home[1], f64::NEG_INFINITY, home[3]], refusal::NOT_FINITE),
-        ([home[0], home[1], home[2], stroke[3][1] + 1e-6], refusal::OUT_OF_STROKE),
-        ([stroke[0][0] - 1e-6, home[1], home[2], home[3]], refusal::OUT_OF_STROKE),
+        ([f64::NAN, home[1], home[2], home[3]], Some(Refusal::NotFinite)),
+        ([home[0], f64::INFINITY, home[2], home[3]], Some(Refusal::NotFinite)),
+        ([home[0], home[1], f64::NEG_INFINITY, home[3]], Some(Refusal::NotFinite)),
+        ([home[0], home[1], home[2], stroke[3][1] + 1e-6], Some(Refusal::OutOfStroke)),
+        ([stroke[0][0] - 1e-6, home[1], home[2], home[3]], Some(Refusal::OutOfStroke)),
     ];
     for (n, (lengths, code)) in bad.iter().enumerate() {
         b.send(Request::Setpoint(*lengths));
@@ -291,7 +291,7 @@ fn silence_trips_the_watchdog_locks_everything_and_only_reset_leaves_fault() {
     let cfg = b.ctl.config().clone();
     assert!(tripped_at - last_command > cfg.watchdog && tripped_at - last_command <= cfg.watchdog + CYCLE);
     let s = b.ctl.status();
-    assert_eq!((s.faults & fault::WATCHDOG, s.output.released_count()), (fault::WATCHDOG, 0));
+    assert_eq!((s.faults.contains(Faults::WATCHDOG), s.output.released_count()), (true, 0));
     // Commands other than Reset do not leave FAULT.
     for r in [Request::SwitchPair(pair(3, 4)), Request::Setpoint(b.home()), Request::Hold, Request::Stop] {
         b.send(r);
@@ -300,7 +300,7 @@ fn silence_trips_the_watchdog_locks_everything_and_only_reset_leaves_fault() {
     }
     b.send(Request::Reset);
     b.cycle();
-    assert_eq!((b.ctl.mode(), b.ctl.status().faults), (Mode::Idle, 0));
+    assert_eq!((b.ctl.mode(), b.ctl.status().faults), (Mode::Idle, Faults::NONE));
     b.lock(pair(3, 4));
 }
 
@@ -341,9 +341,9 @@ fn a_rig_failure_is_a_fault() {
     let mut b = Bench::new(true);
     b.lock(pair(1, 2));
     b.now += CYCLE;
-    let out = b.ctl.step(b.now, Err(fault::RIG_READ));
+    let out = b.ctl.step(b.now, Err(Faults::RIG_READ));
     assert_eq!((out.released_count(), b.ctl.mode()), (0, Mode::Fault));
-    assert_eq!(b.ctl.status().faults, fault::RIG_READ);
+    assert_eq!(b.ctl.status().faults, Faults::RIG_READ);
 }
 
 #[test]
@@ -355,7 +355,7 @@ fn a_bad_reading_is_a_fault() {
     b.send(Request::Hold);
     b.now += CYCLE;
     b.ctl.step(b.now, Ok(&r));
-    assert_eq!((b.ctl.mode(), b.ctl.status().faults), (Mode::Fault, fault::BAD_READING));
+    assert_eq!((b.ctl.mode(), b.ctl.status().faults), (Mode::Fault, Faults::BAD_READING));
 }
 
 #[test]
@@ -374,7 +374,7 @@ fn a_brake_that_never_engages_times_out_into_fault() {
         assert!(!(out.release[0] || out.release[1]), "1,2 released although 3,4 never engaged");
         b.rig.apply(b.now, &out).unwrap();
         if b.ctl.mode() == Mode::Fault {
-            assert_eq!(b.ctl.status().faults, fault::BRAKE_TIMEOUT);
+            assert_eq!(b.ctl.status().faults, Faults::BRAKE_TIMEOUT);
             return;
         }
     }
@@ -386,11 +386,11 @@ fn a_malformed_command_is_refused_but_feeds_the_watchdog() {
     let mut b = Bench::new(true);
     b.lock(pair(1, 2));
     for _ in 0..60 {
-        b.send(Request::Malformed(refusal::UNKNOWN_KIND));
+        b.send(Request::Malformed(Refusal::UnknownKind));
         b.cycle();
     }
     let s = b.ctl.status();
-    assert_eq!((s.mode, s.refused, s.last_refusal), (Mode::Running, 60, refusal::UNKNOWN_KIND));
+    assert_eq!((s.mode, s.refused, s.last_refusal), (Mode::Running, 60, Some(Refusal::UnknownKind)));
 }
 
 #[test]
@@ -409,7 +409,7 @@ fn a_trajectory_moves_the_simulated_platform_and_brings_it_back() {
     b.cycles(1);
     assert!(b.rig.pose().distance(&home_pose, 0.1) < 1e-9);
     assert!(b.run_until(Request::SwitchPair(pair(3, 4)), 300, |c| c.mode() == Mode::Running));
-    assert_eq!(b.ctl.status().faults, 0);
+    assert!(b.ctl.status().faults.is_empty());
 }
 
 /// A random command: which one, and how many cycles of silence follow it.
@@ -426,7 +426,7 @@ fn arb_request() -> impl Strategy<Value = Request> {
         1 => Just(Request::Hold),
         1 => Just(Request::Reset),
         1 => Just(Request::Stop),
-        1 => (0u32..8).prop_map(Request::Malformed),
+        1 => (0usize..Refusal::ALL.len()).prop_map(|k| Request::Malformed(Refusal::ALL[k])),
     ]
 }
 
@@ -454,7 +454,7 @@ proptest! {
                 b.cycle();
             }
             let status = b.ctl.status();
-            prop_assert_eq!(status.faults & fault::JAMMED, 0);
+            prop_assert!(!status.faults.contains(Faults::JAMMED));
             let silent = b.now - sent_at > b.ctl.config().watchdog;
             if silent && status.mode != Mode::Idle && !stopping {
                 prop_assert_eq!(status.mode, Mode::Fault);
@@ -480,7 +480,7 @@ fn a_second_sender_is_refused_while_the_first_owns_the_rig() {
         let s = b.ctl.status();
         assert_eq!(
             (s.last_refusal, s.last_refused_sender, s.last_refused_sequence),
-            (refusal::OWNED, 2, b.seq)
+            (Some(Refusal::Owned), 2, b.seq)
         );
         assert_eq!((s.mode, s.pair, s.owner), (Mode::Running, Some(pair(1, 2)), 1), "{request:?}");
         assert_eq!(s.last_sender, 1, "the refused command is not the latest applied");
@@ -491,7 +491,7 @@ fn a_second_sender_is_refused_while_the_first_owns_the_rig() {
         b.send_from(2, Request::Setpoint(b.home()));
         faulted |= b.cycle().released_count() == 0 && b.ctl.mode() == Mode::Fault;
     }
-    assert!(faulted && b.ctl.status().faults & fault::WATCHDOG != 0, "{:?}", b.ctl.status());
+    assert!(faulted && b.ctl.status().faults.contains(Faults::WATCHDOG), "{:?}", b.ctl.status());
 }
 
 #[test]
@@ -509,13 +509,13 @@ fn a_stop_from_another_sender_wins_over_the_owners_stream_that_follows_it() {
         let out = b.cycle();
         let s = b.ctl.status();
         assert_eq!((s.stopped_owner, s.stopped_by, s.owner), (1, 7, 0));
-        assert_eq!((s.last_refusal, s.last_refused_sender), (refusal::STOPPED, 1));
+        assert_eq!((s.last_refusal, s.last_refused_sender), (Some(Refusal::Stopped), 1));
         assert!(out.targets[0] < far[0], "a setpoint after the Stop moved the actuators");
         if n > 60 {
             assert_eq!((s.mode, out.released_count()), (Mode::Idle, 0));
         }
     }
-    assert_eq!(b.ctl.status().faults, 0);
+    assert!(b.ctl.status().faults.is_empty());
     // A new sender may take the rig.
     b.lock_from(8, pair(3, 4));
     assert_eq!(b.ctl.status().owner, 8);
@@ -543,9 +543,9 @@ fn a_stop_takes_over_a_switch_and_a_second_stop_changes_nothing() {
         });
         let s = b.ctl.status();
         assert!(done, "after {engage_cycles} cycles of the switch: {s:?}");
-        assert_eq!((s.output.released_count(), s.faults), (0, 0));
+        assert_eq!((s.output.released_count(), s.faults), (0, Faults::NONE));
         b.cycles(40);
-        assert_eq!((b.ctl.mode(), b.ctl.status().faults), (Mode::Idle, 0));
+        assert_eq!((b.ctl.mode(), b.ctl.status().faults), (Mode::Idle, Faults::NONE));
     }
 }
 
@@ -565,23 +565,26 @@ fn reset_is_refused_outside_fault_and_from_another_sender_while_the_owner_talks(
     b.send_from(2, Request::Reset);
     b.cycle();
     let s = b.ctl.status();
-    assert_eq!((s.refused, s.last_refusal, s.mode), (1, refusal::NOT_IN_FAULT, Mode::Idle));
+    assert_eq!((s.refused, s.last_refusal, s.mode), (1, Some(Refusal::NotInFault), Mode::Idle));
     b.lock(pair(1, 2));
-    b.ctl.fault(fault::RIG_READ);
+    b.ctl.fault(Faults::RIG_READ);
     b.cycle();
     assert_eq!(b.ctl.mode(), Mode::Fault);
     // The owner still talks (an executor that has not yet noticed): nobody else may reset the rig.
     b.send(Request::Setpoint(b.home()));
     b.send_from(2, Request::Reset);
     b.cycle();
-    assert_eq!((b.ctl.mode(), b.ctl.status().last_refusal), (Mode::Fault, refusal::OWNED));
+    assert_eq!((b.ctl.mode(), b.ctl.status().last_refusal), (Mode::Fault, Some(Refusal::Owned)));
     // Silent for longer than the watchdog: the owner is gone, and the reset works.
     b.cycles(25);
     assert_eq!(b.ctl.status().owner, 0);
     b.send_from(2, Request::Reset);
     b.cycle();
     let s = b.ctl.status();
-    assert_eq!((s.mode, s.faults, s.output.released_count(), s.last_sender), (Mode::Idle, 0, 0, 2));
+    assert_eq!(
+        (s.mode, s.faults, s.output.released_count(), s.last_sender),
+        (Mode::Idle, Faults::NONE, 0, 2)
+    );
 }
 
 #[test]
@@ -589,7 +592,7 @@ fn a_command_without_a_sender_is_refused_but_a_stop_is_taken_from_anyone() {
     let mut b = Bench::new(true);
     b.send_from(0, Request::SwitchPair(pair(1, 2)));
     b.cycle();
-    assert_eq!((b.ctl.mode(), b.ctl.status().last_refusal), (Mode::Idle, refusal::NO_SENDER));
+    assert_eq!((b.ctl.mode(), b.ctl.status().last_refusal), (Mode::Idle, Some(Refusal::NoSender)));
     b.lock(pair(1, 2));
     b.send_from(0, Request::Stop);
     assert_eq!((b.ctl.status().stopped_owner, b.ctl.status().stopped_by), (1, 0));

@@ -14,10 +14,12 @@
 //! Shutdown: SIGINT/SIGTERM end the WaitSet wait; the loop then locks every brake (`Rig::safe_stop`),
 //! publishes a last state and drops its ports, which removes its iceoryx2 resources.
 
-use super::payload::{Command, CommandKind, State, refusal};
+use super::payload::{Command, CommandKind, State};
 use super::services::ControllerPorts;
 use super::{IoxResult, IpcError, IpcSettings};
-use crate::controller::{Controller, Incoming, Mode, Request, RigReading, SafetyConfig, Status};
+use crate::controller::{
+    Controller, Faults, Incoming, Mode, Refusal, Request, RigReading, SafetyConfig, Status,
+};
 use crate::kinematics::LockedPair;
 use crate::rig::Rig;
 use iceoryx2::prelude::*;
@@ -61,14 +63,14 @@ pub struct LoopReport {
 /// Decodes a wire command.
 pub fn decode(cmd: &Command) -> Incoming {
     let request = match CommandKind::from_code(cmd.kind) {
-        None => Request::Malformed(refusal::UNKNOWN_KIND),
+        None => Request::Malformed(Refusal::UnknownKind),
         Some(CommandKind::Setpoint) => Request::Setpoint(cmd.lengths),
         Some(CommandKind::SwitchPair) => {
             let [i, j] = cmd.pair.map(usize::from);
             match (1..=4).contains(&i) && (1..=4).contains(&j) {
                 true => LockedPair::new(i - 1, j - 1)
-                    .map_or(Request::Malformed(refusal::BAD_PAIR), Request::SwitchPair),
-                false => Request::Malformed(refusal::BAD_PAIR),
+                    .map_or(Request::Malformed(Refusal::BadPair), Request::SwitchPair),
+                false => Request::Malformed(Refusal::BadPair),
             }
         }
         Some(CommandKind::Hold) => Request::Hold,
@@ -95,8 +97,8 @@ pub fn encode(status: &Status, reading: Option<&RigReading>, heartbeat: u64, now
         goal: status.goal,
         pose: reading.and_then(|r| r.pose).unwrap_or([f64::NAN; 6]),
         mode: status.mode as u32,
-        faults: status.faults,
-        last_refusal: status.last_refusal,
+        faults: status.faults.bits(),
+        last_refusal: status.last_refusal.map_or(0, Refusal::code),
         brakes_released: status.output.release.map(flag),
         brakes_engaged: reading.map_or([0; 4], |r| r.engaged.map(flag)),
         pair: status.pair.map_or([0, 0], |p| p.one_based().map(|k| k as u8)),
@@ -145,7 +147,7 @@ impl<R: Rig> Cycle<'_, R> {
         let lost = match &reading {
             Err(e) if e.is_fatal() => Some(e.clone()),
             _ => self.rig.apply(now, &out).err().and_then(|e| {
-                self.controller.fault(e.fault_code() | super::payload::fault::RIG_APPLY);
+                self.controller.fault(e.fault_code() | Faults::RIG_APPLY);
                 self.rig.safe_stop();
                 e.is_fatal().then_some(e)
             }),
@@ -348,10 +350,10 @@ mod tests {
 
     #[test]
     fn malformed_wire_commands_decode_to_refusals() {
-        assert_eq!(decode(&wire(0, [0, 0])).request, Request::Malformed(refusal::UNKNOWN_KIND));
-        assert_eq!(decode(&wire(99, [1, 2])).request, Request::Malformed(refusal::UNKNOWN_KIND));
+        assert_eq!(decode(&wire(0, [0, 0])).request, Request::Malformed(Refusal::UnknownKind));
+        assert_eq!(decode(&wire(99, [1, 2])).request, Request::Malformed(Refusal::UnknownKind));
         for bad in [[0, 0], [1, 1], [2, 5], [0, 3], [255, 1]] {
-            assert_eq!(decode(&wire(2, bad)).request, Request::Malformed(refusal::BAD_PAIR), "{bad:?}");
+            assert_eq!(decode(&wire(2, bad)).request, Request::Malformed(Refusal::BadPair), "{bad:?}");
         }
         let ok = decode(&wire(2, [4, 2]));
         assert_eq!((ok.sequence, ok.stamp_ns), (7, 9));

@@ -8,7 +8,7 @@ pub mod sim;
 
 pub use crate::controller::{RigOutput, RigReading};
 
-use crate::controller::fault;
+use crate::controller::Faults;
 use crate::kinematics::FkFailure;
 use std::time::Duration;
 
@@ -36,15 +36,15 @@ pub enum RigError {
 }
 
 impl RigError {
-    /// The `State::faults` bit this error raises.
-    pub fn fault_code(&self) -> u32 {
+    /// The fault this error raises.
+    pub fn fault_code(&self) -> Faults {
         match self {
-            Self::Tracking { .. } => fault::TRACKING,
-            Self::Jammed { .. } => fault::JAMMED,
-            Self::Device { .. } | Self::Timeout { .. } => fault::RIG_READ,
-            Self::Card { .. } => fault::CARD_ERROR,
-            Self::OutOfStep { .. } => fault::LINK,
-            Self::Lost { .. } => fault::RIG_LOST,
+            Self::Tracking { .. } => Faults::TRACKING,
+            Self::Jammed { .. } => Faults::JAMMED,
+            Self::Device { .. } | Self::Timeout { .. } => Faults::RIG_READ,
+            Self::Card { .. } => Faults::CARD_ERROR,
+            Self::OutOfStep { .. } => Faults::LINK,
+            Self::Lost { .. } => Faults::RIG_LOST,
         }
     }
 
