@@ -9,6 +9,9 @@
 //! 2. Period jitter of the real controller loop (`controller_loop::run` on the simulated rig) at 200 Hz,
 //!    with an executor process streaming the demo trajectory, for both tick modes.
 
+#[path = "../tests/common/demo_trajectory.rs"]
+mod demo_trajectory;
+
 use rbrps::controller::SafetyConfig;
 use rbrps::ipc::controller_loop::{self, LoopOptions, Ticks};
 use rbrps::ipc::services::{ClientPorts, ControllerPorts};
@@ -330,10 +333,11 @@ fn jitter(ticks: Ticks, cycles: u64, dir: &std::path::Path, tag: &str) -> Row {
         max_cycles: Some(cycles),
         record_periods: true,
     };
-    // An executor streams the demo trajectory over and over while the loop runs.
-    let mut args = vec!["demo-executor".to_string(), "--repeat".into(), "1000".into()];
+    // An executor (this benchmark run again, `--demo-executor`) streams the demo trajectory over and over
+    // while the loop runs.
+    let mut args = vec!["--demo-executor".to_string()];
     args.extend(settings.to_args());
-    let mut exec = std::process::Command::new(env!("CARGO_BIN_EXE_rbrps"))
+    let mut exec = std::process::Command::new(std::env::current_exe().unwrap())
         .args(&args)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
@@ -371,8 +375,26 @@ fn jitter_child(mode: &str, cycles: u64, fifo: bool) -> Option<[u64; 4]> {
     (out.status.success() && v.len() == 4).then(|| [v[0], v[1], v[2], v[3]])
 }
 
+/// The executor of the jitter measurement: the demo trajectory 1000 times on the rig of `args`
+/// (`--rig-name R --ipc-prefix P --ipc-root D`, as `IpcSettings::to_args` writes them).
+fn demo_executor(args: &[String]) {
+    let value = |flag: &str| args.iter().position(|a| a == flag).map(|i| args[i + 1].clone());
+    let settings = IpcSettings {
+        rig: value("--rig-name").unwrap_or_else(|| "sim".into()),
+        prefix: value("--ipc-prefix"),
+        root: value("--ipc-root").map(Into::into),
+    };
+    let model = RobotModel::builtin();
+    let mut exec =
+        rbrps::executor::Executor::connect(rbrps::executor::ExecutorOptions::new(settings)).unwrap();
+    let _ = exec.run(&demo_trajectory::demo_trajectory(&model, 1000), &mut |_| {});
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
+    if args.iter().any(|a| a == "--demo-executor") {
+        return demo_executor(&args);
+    }
     if let Some(i) = args.iter().position(|a| a == "--peer") {
         return match args[i + 1].as_str() {
             "iox" | "iox-poll" => {

@@ -110,10 +110,6 @@ fn every_count_option_is_bounded_with_its_range() {
             vec!["roadmap", "build", "--samples", "1000", "--neighbours", "r=1"],
             "tries about 499500 connections",
         ),
-        (
-            vec!["demo-executor", "--repeat", huge],
-            "--repeat: 10000000000 is outside the allowed range 1..=10000",
-        ),
         (vec!["check", "--samples", huge], "--samples: 10000000000 is outside the allowed range 1..=1000000"),
         (vec!["singularity-map", "--resolution", "1001"], "--resolution: 1001 is not between 2 and 1000"),
         (vec!["singularity-map", "--resolution", "1000", "--sweep", "z=0.28:0.32:200"], "more than 4000000"),
@@ -506,7 +502,7 @@ fn a_controller_in_fault_is_reported_with_what_to_do() {
     let watcher = u.watcher();
     watcher.wait_alive();
     // An executor killed mid-stream: the watchdog puts the controller in FAULT.
-    let executor = u.spawn(&["demo-executor", "--json", "--repeat", "50"]);
+    let executor = common::demo::spawn(&u.settings, 50, 100);
     watcher.wait_running();
     executor.kill_9();
     drop(executor);
@@ -526,4 +522,10 @@ fn a_controller_in_fault_is_reported_with_what_to_do() {
     assert!(controller.wait(Duration::from_secs(10)).0.success());
     drop(watcher);
     u.finish();
+}
+
+/// The demo executor's process is this test binary run again (`common::demo`): its entry point.
+#[test]
+fn demo_executor_child() {
+    common::demo::child_main();
 }

@@ -377,3 +377,9 @@ fn a_leg_with_declared_feedback_reports_its_potentiometer_as_the_measured_length
     drop(watcher);
     rig.stop(controller);
 }
+
+/// The demo executor's process is this test binary run again (`common::demo`): its entry point.
+#[test]
+fn demo_executor_child() {
+    common::demo::child_main();
+}

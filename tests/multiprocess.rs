@@ -1,4 +1,4 @@
-//! Real iceoryx2 between real processes: `rbrps controller --sim` and `rbrps demo-executor` as children,
+//! Real iceoryx2 between real processes: `rbrps controller --sim` and the demo executor (`common::demo`) as children,
 //! this test process as a watcher of the state stream. Every test has its own iceoryx2 prefix and root, so
 //! they run in parallel; children are killed in Drop guards, and each test checks that nothing is left in
 //! `/dev/shm` or under its root.
@@ -26,7 +26,7 @@ impl Link {
     }
 
     fn executor(&self, repeat: usize) -> Proc {
-        self.u.spawn(&["demo-executor", "--json", "--repeat", &repeat.to_string()])
+        common::demo::spawn(&self.u.settings, repeat, 100)
     }
 
     fn watcher(&self) -> Watcher {
@@ -308,4 +308,28 @@ fn a_spinning_controller_runs_the_trajectory_and_stops_on_sigterm() {
     assert!(controller.wait(Duration::from_secs(5)).0.success(), "SIGTERM ends the spinning loop too");
     drop(watcher);
     link.finish();
+}
+
+/// The demo executor's process is this test binary run again (`common::demo`): its entry point.
+#[test]
+fn demo_executor_child() {
+    common::demo::child_main();
+}
+
+#[test]
+fn the_demo_trajectory_stays_inside_the_stroke_and_within_the_speed_limit() {
+    let model = rbrps::model::RobotModel::builtin();
+    let mut last: Option<(f64, [f64; 4])> = None;
+    for item in common::demo::demo_trajectory(&model, 1) {
+        if let rbrps::executor::TrajectoryItem::Setpoint { t_s, lengths } = item {
+            for (k, l) in lengths.iter().enumerate() {
+                let [lo, hi] = model.legs[k].stroke;
+                assert!((lo..=hi).contains(l));
+                if let Some((t0, l0)) = last {
+                    assert!((l - l0[k]).abs() / (t_s - t0) <= model.legs[k].speed);
+                }
+            }
+            last = Some((t_s, lengths));
+        }
+    }
 }

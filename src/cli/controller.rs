@@ -1,13 +1,12 @@
-//! `rbrps controller --sim | --port DEVICE`: the controller process (SPEC §5, §6), and the hidden `rbrps demo-executor`
-//! that streams the demonstration trajectory (used by the multi-process tests).
+//! `rbrps controller --sim | --port DEVICE`: the controller process (SPEC §5, §6), and the iceoryx2 link
+//! options every rig command shares.
 
-use super::args::bounded;
 use super::maestro;
 use super::output::{emit, note};
 use super::{Cli, CliResult, Failure};
 use anyhow::anyhow;
 use rbrps::controller::SafetyConfig;
-use rbrps::executor::{Executor, ExecutorError, ExecutorOptions, demo_trajectory};
+use rbrps::executor::{Executor, ExecutorOptions};
 use rbrps::ipc::IpcSettings;
 use rbrps::ipc::controller_loop::{self, LoopOptions, Ticks};
 use rbrps::model::RobotModel;
@@ -188,74 +187,4 @@ fn refuse_second_controller(ipc: &IpcSettings) -> CliResult {
         ))),
         Err(_) => Ok(()),
     }
-}
-
-#[derive(Debug, clap::Args)]
-pub struct DemoExecutorArgs {
-    /// Run the demonstration trajectory this many times.
-    #[arg(long, default_value_t = 1)]
-    pub repeat: usize,
-    /// Heartbeat time-out, ms.
-    #[arg(long, default_value_t = 100)]
-    pub heartbeat_ms: u64,
-    #[command(flatten)]
-    pub link: LinkArgs,
-}
-
-#[derive(Serialize)]
-struct DemoJson {
-    ok: bool,
-    error: Option<String>,
-    silent_ms: Option<u64>,
-    max_length_error: Option<f64>,
-    commands_sent: Option<u64>,
-    final_mode: Option<&'static str>,
-    pose: Option<[f64; 6]>,
-}
-
-pub fn run_demo(cli: &Cli, model: &RobotModel, args: &DemoExecutorArgs) -> CliResult {
-    bounded("--repeat", args.repeat, 1..=10_000, "").map_err(Failure::input)?;
-    let heartbeat =
-        bounded("--heartbeat-ms", args.heartbeat_ms, 20..=10_000, " ms").map_err(Failure::input)?;
-    let mut options = ExecutorOptions::new(args.link.settings());
-    options.heartbeat_timeout = Duration::from_millis(heartbeat);
-    let outcome = Executor::connect(options).and_then(|mut exec| {
-        let trajectory = demo_trajectory(model, args.repeat);
-        exec.run(&trajectory, &mut |_| {})
-    });
-    let (json, failure) = match outcome {
-        Ok(r) => (
-            DemoJson {
-                ok: true,
-                error: None,
-                silent_ms: None,
-                max_length_error: Some(r.max_length_error),
-                commands_sent: Some(r.commands_sent),
-                final_mode: r.final_state.mode().map(|m| m.name()),
-                pose: Some(r.final_state.pose),
-            },
-            None,
-        ),
-        Err(e) => {
-            let silent_ms = match &e {
-                ExecutorError::ControllerLost { silent_ms, .. } => Some(*silent_ms),
-                _ => None,
-            };
-            let json = DemoJson {
-                ok: false,
-                error: Some(e.to_string()),
-                silent_ms,
-                max_length_error: None,
-                commands_sent: None,
-                final_mode: None,
-                pose: None,
-            };
-            (json, Some(Failure { code: 1, error: e.into() }))
-        }
-    };
-    emit(cli.json, &json, || match (&json.error, json.max_length_error) {
-        (None, Some(e)) => format!("demo trajectory done, final length error {e:.2e} m\n"),
-        _ => String::new(),
-    })?;
-    failure.map_or(Ok(()), Err)
 }

@@ -71,9 +71,6 @@ pub enum Command {
     /// The operator's console for a running controller: status, stop, reset (from any terminal).
     #[command(subcommand)]
     Rig(rig::RigCmd),
-    /// Streams the demonstration trajectory to a running controller (tests and demos).
-    #[command(hide = true)]
-    DemoExecutor(controller::DemoExecutorArgs),
 }
 
 /// A command that did not succeed: exit status 1 (the task failed) or 2 (bad input).
@@ -148,7 +145,6 @@ fn run(cli: &Cli) -> CliResult {
         Command::Controller(args) => controller::run(cli, &model()?, args),
         Command::Execute(args) => execute::run(cli, &model()?, args),
         Command::Rig(cmd) => rig::run(cli, cmd),
-        Command::DemoExecutor(args) => controller::run_demo(cli, &model()?, args),
     }
 }
 

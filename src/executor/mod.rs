@@ -48,7 +48,7 @@ use crate::ipc::payload::{Command, CommandKind, State, sender_id};
 use crate::ipc::services::ClientPorts;
 use crate::ipc::{IpcError, IpcSettings};
 use crate::kinematics::LockedPair;
-use crate::model::{LEGS, RobotModel};
+use crate::model::LEGS;
 use std::time::{Duration, Instant};
 
 /// One item of a trajectory.
@@ -489,30 +489,6 @@ fn validate(trajectory: &Trajectory) -> Result<(), ExecutorError> {
     Ok(())
 }
 
-/// A small demonstration trajectory around the home pose: lock 1,2; drive a few mm out and back; switch to
-/// 3,4; drive out and back — `repeat` times over.
-pub fn demo_trajectory(model: &RobotModel, repeat: usize) -> Trajectory {
-    let home = crate::kinematics::leg_states(model, &model.home).map(|l| l.length);
-    let offset = |d: [f64; LEGS]| std::array::from_fn(|k| home[k] + d[k]);
-    let p12 = LockedPair::new(0, 1).expect("legs 1,2");
-    let p34 = LockedPair::new(2, 3).expect("legs 3,4");
-    let mut items = Vec::new();
-    let mut t = 0.0;
-    for _ in 0..repeat.max(1) {
-        items.push(TrajectoryItem::SwitchPair { pair: p12 });
-        for target in [offset([0.003, -0.002, 0.004, -0.001]), home] {
-            t += 0.4;
-            items.push(TrajectoryItem::Setpoint { t_s: t, lengths: target });
-        }
-        items.push(TrajectoryItem::SwitchPair { pair: p34 });
-        for target in [offset([-0.002, 0.003, -0.001, 0.002]), home] {
-            t += 0.4;
-            items.push(TrajectoryItem::Setpoint { t_s: t, lengths: target });
-        }
-    }
-    items
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -533,24 +509,6 @@ mod tests {
                 other => panic!("{bad:?}: {other:?}"),
             }
         }
-        assert!(validate(&demo_trajectory(&RobotModel::builtin(), 2)).is_ok());
-    }
-
-    #[test]
-    fn the_demo_trajectory_stays_inside_the_stroke_and_within_the_speed_limit() {
-        let model = RobotModel::builtin();
-        let mut last: Option<(f64, [f64; LEGS])> = None;
-        for item in demo_trajectory(&model, 1) {
-            if let TrajectoryItem::Setpoint { t_s, lengths } = item {
-                for (k, l) in lengths.iter().enumerate() {
-                    let [lo, hi] = model.legs[k].stroke;
-                    assert!((lo..=hi).contains(l));
-                    if let Some((t0, l0)) = last {
-                        assert!((l - l0[k]).abs() / (t_s - t0) <= model.legs[k].speed);
-                    }
-                }
-                last = Some((t_s, lengths));
-            }
-        }
+        assert!(validate(&vec![first, sp(0.4, 0.33), first, sp(0.8, 0.32)]).is_ok());
     }
 }

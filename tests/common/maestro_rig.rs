@@ -62,9 +62,10 @@ impl RigRun {
         self.u.spawn(&args)
     }
 
-    /// The hidden demo executor: the demonstration trajectory `repeat` times.
+    /// The demo executor (`common::demo`; its test binary needs `demo_executor_child`): the demonstration
+    /// trajectory `repeat` times.
     pub fn demo_executor(&self, repeat: usize) -> Proc {
-        self.u.spawn(&["demo-executor", "--json", "--repeat", &repeat.to_string(), "--heartbeat-ms", "500"])
+        super::demo::spawn(&self.u.settings, repeat, 500)
     }
 
     /// `rbrps execute PLAN --json`, with a heartbeat time-out above the rig's reply time-out (the loop may
@@ -158,7 +159,7 @@ pub fn demo_polyline(repeat: usize) -> Vec<[f64; 4]> {
     let model = rbrps::model::RobotModel::builtin();
     let home = rbrps::kinematics::leg_states(&model, &model.home).map(|l| l.length);
     let mut lengths = vec![home];
-    for item in rbrps::executor::demo_trajectory(&model, repeat) {
+    for item in super::demo_trajectory::demo_trajectory(&model, repeat) {
         if let rbrps::executor::TrajectoryItem::Setpoint { lengths: l, .. } = item {
             lengths.push(l);
         }

@@ -2,6 +2,8 @@
 #![allow(dead_code)]
 
 pub mod cli;
+pub mod demo;
+pub mod demo_trajectory;
 pub mod maestro_emulator;
 pub mod maestro_monitor;
 pub mod maestro_rig;

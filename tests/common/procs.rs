@@ -7,9 +7,15 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
 /// A child process that is killed and reaped when dropped.
-pub struct Proc(pub Child);
+pub struct Proc(pub Child, bool);
 
 impl Proc {
+    /// A test binary run as a child (`common::demo`): its standard output starts with the test harness's
+    /// own lines, which [`Proc::wait`] leaves out (everything before the first `{`).
+    pub fn harnessed(child: Child) -> Self {
+        Self(child, true)
+    }
+
     /// Starts the `rbrps` binary under test with `args`, stdout and stderr piped.
     pub fn spawn(args: &[String]) -> Self {
         let child = Command::new(env!("CARGO_BIN_EXE_rbrps"))
@@ -18,7 +24,7 @@ impl Proc {
             .stderr(Stdio::piped())
             .spawn()
             .expect("spawn rbrps");
-        Self(child)
+        Self(child, false)
     }
 
     pub fn pid(&self) -> nix::unistd::Pid {
@@ -46,6 +52,9 @@ impl Proc {
                 let (mut out, mut err) = (String::new(), String::new());
                 self.0.stdout.take().map(|mut s| s.read_to_string(&mut out));
                 self.0.stderr.take().map(|mut s| s.read_to_string(&mut err));
+                if self.1 {
+                    out = out.find('{').map_or(String::new(), |k| out[k..].to_string());
+                }
                 return (status, out, err);
             }
             assert!(since.elapsed() < timeout, "the child did not exit within {timeout:?}");

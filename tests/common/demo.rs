@@ -1,0 +1,73 @@
+//! The demonstration executor of the multi-process tests, kept out of the shipped binary: a test binary
+//! runs itself as the child process — its `demo_executor_child` test (`fn demo_executor_child() { common::demo::child_main() }`)
+//! does nothing unless the environment asks it to stream [`demo_trajectory`] — so the executor is a real
+//! process that can be killed, signalled and timed like `rbrps execute`. It prints one JSON object on
+//! standard output (after the test harness's own first line, which [`Proc`] leaves out) and exits 0 or 1.
+
+pub use super::demo_trajectory::demo_trajectory;
+use super::procs::Proc;
+use rbrps::executor::{Executor, ExecutorError, ExecutorOptions};
+use rbrps::ipc::IpcSettings;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+const ROLE: &str = "RBRPS_TEST_DEMO_EXECUTOR";
+
+/// Starts the demo executor: `repeat` times the trajectory, `heartbeat_ms` heartbeat time-out.
+pub fn spawn(settings: &IpcSettings, repeat: usize, heartbeat_ms: u64) -> Proc {
+    let spec = [
+        repeat.to_string(),
+        heartbeat_ms.to_string(),
+        settings.rig.clone(),
+        settings.prefix.clone().unwrap_or_default(),
+        settings.root.as_ref().map(|r| r.display().to_string()).unwrap_or_default(),
+    ]
+    .join("\n");
+    let child = Command::new(std::env::current_exe().expect("the test binary"))
+        .args(["demo_executor_child", "--exact", "--nocapture", "--test-threads", "1", "-q"])
+        .env(ROLE, spec)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn the demo executor");
+    Proc::harnessed(child)
+}
+
+/// The child: streams the trajectory as the environment says, prints one JSON object, exits 0 or 1. A
+/// test run without the environment variable returns at once.
+pub fn child_main() {
+    let Ok(spec) = std::env::var(ROLE) else { return };
+    let f: Vec<&str> = spec.split('\n').collect();
+    let (repeat, heartbeat_ms): (usize, u64) = (f[0].parse().unwrap(), f[1].parse().unwrap());
+    let settings = IpcSettings {
+        rig: f[2].to_string(),
+        prefix: (!f[3].is_empty()).then(|| f[3].to_string()),
+        root: (!f[4].is_empty()).then(|| f[4].into()),
+    };
+    let model = rbrps::model::RobotModel::builtin();
+    let mut options = ExecutorOptions::new(settings);
+    options.heartbeat_timeout = Duration::from_millis(heartbeat_ms);
+    let outcome = Executor::connect(options)
+        .and_then(|mut exec| exec.run(&demo_trajectory(&model, repeat), &mut |_| {}));
+    let (json, code) = match outcome {
+        Ok(r) => (
+            serde_json::json!({
+                "ok": true,
+                "max_length_error": r.max_length_error,
+                "commands_sent": r.commands_sent,
+                "final_mode": r.final_state.mode().map(|m| m.name()),
+                "pose": r.final_state.pose,
+            }),
+            0,
+        ),
+        Err(e) => {
+            let silent_ms = match &e {
+                ExecutorError::ControllerLost { silent_ms, .. } => Some(*silent_ms),
+                _ => None,
+            };
+            (serde_json::json!({ "ok": false, "error": e.to_string(), "silent_ms": silent_ms }), 1)
+        }
+    };
+    println!("{json}");
+    std::process::exit(code);
+}
