@@ -351,3 +351,40 @@ fn execute_replan_goes_on_from_where_a_stop_left_the_rig() {
     assert!(ctl.wait(Duration::from_secs(5)).0.success());
     u.finish();
 }
+
+#[test]
+fn status_watch_prints_a_line_per_change_and_ends_with_the_controller_or_ctrl_c() {
+    let u = Universe::new("watch");
+    let ctl = controller(&u);
+    let w = u.watcher();
+    w.wait_alive();
+    let watch = u.spawn(&["rig", "status", "--watch"]);
+    let interrupted = u.spawn(&["rig", "status", "--watch"]);
+    std::thread::sleep(Duration::from_millis(300));
+    interrupted.signal(nix::sys::signal::Signal::SIGINT);
+    let (status, out, err) = interrupted.wait(Duration::from_secs(5));
+    assert!(status.success(), "Ctrl-C ends the watch with exit 0: {out} {err}");
+    assert!(out.lines().next().is_some_and(|l| l.ends_with(" IDLE")), "{out}");
+
+    let mut exec = execute(&u, default_plan());
+    let pid = exec.0.id();
+    wait_driving(&w, pid);
+    let (st, _, err, _) = run(&u, &["rig", "stop"]);
+    assert!(st.success(), "{err}");
+    watch_exit(&w, &mut exec, |s| s.mode == 0 && s.all_locked());
+    ctl.sigterm();
+    assert!(ctl.wait(Duration::from_secs(5)).0.success());
+    let (status, out, err) = watch.wait(Duration::from_secs(5));
+    assert_eq!(status.code(), Some(1), "the controller went away: {out} {err}");
+    assert!(err.contains("went away"), "{err}");
+    let lines: Vec<&str> = out.lines().collect();
+    let owner = format!("owner process {pid} (");
+    assert!(lines.first().is_some_and(|l| l.ends_with(" IDLE")), "{out}");
+    assert!(lines.iter().any(|l| l.contains("RUNNING pair ") && l.contains(&owner)), "{out}");
+    assert!(lines.iter().any(|l| l.contains("SWITCHING") && l.contains(&owner)), "{out}");
+    assert!(lines.last().is_some_and(|l| l.ends_with(" IDLE")), "the Stop's IDLE last: {out}");
+    // A line per change, not per state: a few dozen for a run of a few seconds at 200 states a second.
+    assert!(lines.len() < 100, "{} lines", lines.len());
+    drop(w);
+    u.finish();
+}

@@ -121,9 +121,14 @@ impl Console {
 
     /// The next state with a new heartbeat; `None` when none came within `timeout` (the controller is gone).
     fn next(&mut self, timeout: Duration) -> Result<Option<State>, Failure> {
+        self.next_or_signal(timeout).map_err(ipc_failure)
+    }
+
+    /// [`Console::next`], with a SIGINT/SIGTERM as [`IpcError::Interrupted`].
+    fn next_or_signal(&mut self, timeout: Duration) -> Result<Option<State>, IpcError> {
         let since = Instant::now();
         loop {
-            if let Some(s) = self.ports.latest_state().map_err(ipc_failure)?
+            if let Some(s) = self.ports.latest_state()?
                 && s.heartbeat != self.latest.heartbeat
             {
                 let beats = s.heartbeat.saturating_sub(self.latest.heartbeat).max(1) as u32;
@@ -136,7 +141,7 @@ impl Console {
             if left.is_zero() {
                 return Ok(None);
             }
-            self.ports.wait_state_event(left.min(Duration::from_millis(20))).map_err(ipc_failure)?;
+            self.ports.wait_state_event(left.min(Duration::from_millis(20)))?;
         }
     }
 
@@ -166,6 +171,14 @@ impl Console {
         let mut last_live = Instant::now() - Duration::from_secs(1);
         let mut state = self.latest;
         loop {
+            // Ctrl-C ends the watch: that is how it is meant to end (iceoryx2 takes SIGINT/SIGTERM as a
+            // termination request, which its node reports).
+            if self.ports.node.wait(Duration::ZERO).is_err() {
+                if live {
+                    stdout("\n")?;
+                }
+                return Ok(());
+            }
             let key = (state.mode, state.pair, state.faults, state.owner);
             if last_key != Some(key) {
                 let clear = if live { "\r\x1b[K" } else { "" };
@@ -176,7 +189,7 @@ impl Console {
                 stdout(&format!("\r\x1b[K{}", live_line(&state, self.cycle)))?;
                 last_live = Instant::now();
             }
-            match self.next(Duration::from_millis(500)) {
+            match self.next_or_signal(Duration::from_millis(500)) {
                 Ok(Some(s)) => state = s,
                 Ok(None) => {
                     if live {
@@ -188,14 +201,14 @@ impl Console {
                         change_line(&state)
                     )));
                 }
-                // Ctrl-C ends the watch: that is how it is meant to end.
-                Err(_) if self.ports.node.wait(Duration::ZERO).is_err() => {
+                // Ctrl-C while waiting (the listener takes the signal).
+                Err(IpcError::Interrupted) => {
                     if live {
                         stdout("\n")?;
                     }
                     return Ok(());
                 }
-                Err(e) => return Err(e),
+                Err(e) => return Err(ipc_failure(e)),
             }
         }
     }
