@@ -16,6 +16,9 @@ use std::time::{Duration, Instant};
 
 /// How long a console command waits for a live controller: a missing one is reported within ~200 ms.
 const CONNECT: Duration = Duration::from_millis(150);
+/// How long a console command waits for the second heartbeat of a controller that answered (its `--rate`
+/// may be as low as 1 Hz).
+const SLOW_BEAT: Duration = Duration::from_millis(2100);
 /// How long a Stop may take to lock every brake (the controller's brake time-out is 500 ms).
 const STOP_WAIT: Duration = Duration::from_secs(3);
 /// How long a Reset waits for an executor that just ended to let go of the rig (its silence must exceed
@@ -91,7 +94,8 @@ impl Console {
         let ports = ClientPorts::open(&config, &settings.rig, &role).map_err(ipc_failure)?;
         let since = Instant::now();
         let mut first: Option<(State, Instant)> = None;
-        while since.elapsed() < CONNECT {
+        // A controller at a low --rate beats seldom: once a state has come, wait for its next beat longer.
+        while since.elapsed() < if first.is_some() { SLOW_BEAT } else { CONNECT } {
             if let Some(s) = ports.latest_state().map_err(ipc_failure)? {
                 match first {
                     Some((f, at)) if s.heartbeat != f.heartbeat => {
@@ -105,6 +109,15 @@ impl Console {
                 }
             }
             ports.wait_state_event(Duration::from_millis(10)).map_err(ipc_failure)?;
+        }
+        if let Some((f, _)) = first {
+            return Err(Failure::task(anyhow!(
+                "the controller of rig '{}' is not beating: heartbeat {} did not change within {} ms (hung, or \
+                 gone); restart `rbrps controller` (its brakes lock on their own)",
+                settings.rig,
+                f.heartbeat,
+                SLOW_BEAT.as_millis()
+            )));
         }
         Err(Failure::task(anyhow!(
             "no controller answering on rbrps/{}/state within {} ms; start one with `rbrps controller --sim` \

@@ -455,15 +455,20 @@ impl Controller {
             Phase::Running(p) | Phase::Hold(p) if Some(p) == to => {}
             Phase::Idle | Phase::Running(_) | Phase::Hold(_) => self.start_switch(to),
             Phase::Switching { to: current, stage, .. } => {
-                let (to, next) = match (current, to, stage) {
+                let (to, stage, next) = match (current, to, stage) {
                     // A Stop is never re-aimed: a pair waits behind it, a second Stop drops that pair.
-                    (None, None, _) => (None, None),
-                    (None, Some(_), _) => (None, Some(to)),
-                    // Before any brake has moved a switch can simply aim elsewhere, and a Stop can take
-                    // over a switch that is still only locking; later the request waits for the switch.
-                    (Some(_), _, Stage::Settle) | (Some(_), None, Stage::Engage { .. }) => (to, None),
-                    (Some(_), _, _) if current != to => (current, Some(to)),
-                    (Some(_), _, _) => (current, None),
+                    (None, None, _) => (None, stage, None),
+                    (None, Some(_), _) => (None, stage, Some(to)),
+                    // A Stop takes over any switch at once: one still locking locks the rest too (the
+                    // Engage step), one already releasing starts again from the stillness check and locks
+                    // what it released (the actuators are frozen throughout).
+                    (Some(_), None, Stage::Release { .. }) => (None, Stage::Settle, None),
+                    (Some(_), None, _) => (None, stage, None),
+                    // Before any brake has moved a switch can simply aim elsewhere; later the request waits
+                    // for the switch.
+                    (Some(_), _, Stage::Settle) => (to, stage, None),
+                    (Some(_), _, _) if current != to => (current, stage, Some(to)),
+                    (Some(_), _, _) => (current, stage, None),
                 };
                 self.phase = Phase::Switching { to, stage, next };
             }
@@ -493,12 +498,11 @@ impl Controller {
     }
 
     /// Whether brakes may be released (or are about to be): the watchdog watches the owner. The locking
-    /// of a Stop is not armed: it only locks (a switch it waits for only finishes releasing the brakes of
-    /// its pair, with the actuators frozen), and nobody need be there to feed it.
+    /// of a Stop is not armed: it only locks, and nobody need be there to feed it.
     fn armed(&self) -> bool {
         match self.phase {
             Phase::Running(_) | Phase::Hold(_) => true,
-            // Armed when the switch ends at a pair; a Stop queued behind a switch only locks after it.
+            // Armed when the switch ends at a pair.
             Phase::Switching { to, next, .. } => next.unwrap_or(to).is_some(),
             Phase::Idle | Phase::Fault => false,
         }
