@@ -601,3 +601,39 @@ fn a_command_without_a_sender_is_refused_but_a_stop_is_taken_from_anyone() {
         b.ctl.mode() == Mode::Idle
     }));
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+
+    /// Random commands from three senders: every output keeps the invariants (checked in `cycle`), only the
+    /// owner's Setpoint, SwitchPair and Hold are ever taken, and a run a Stop ended never takes one again.
+    #[test]
+    fn only_the_owner_commands_the_rig_and_a_stopped_run_stays_stopped(
+        script in proptest::collection::vec((1u64..4, arb_request(), 0usize..8), 1..120)
+    ) {
+        let mut b = Bench::new(false);
+        for (sender, request, gap) in script {
+            let before = b.ctl.status();
+            b.send_from(sender, request);
+            let s = b.ctl.status();
+            let applied = s.last_sender == sender && s.last_sequence == b.seq;
+            // (A Hold with nothing running is taken and does nothing.)
+            let acts = matches!(request, Request::Setpoint(_) | Request::SwitchPair(_))
+                || (request == Request::Hold && s.mode == Mode::Hold && before.mode != Mode::Hold);
+            if applied && acts {
+                prop_assert_eq!(s.owner, sender, "taken from a non-owner: {:?} {:?}", request, s);
+            }
+            if before.stopped_owner == sender && request != Request::Stop {
+                prop_assert!(!applied, "a stopped run's {:?} was taken: {:?}", request, s);
+            }
+            // (In IDLE or FAULT a silent owner may be gone by the time the Stop comes.)
+            let armed = matches!(before.mode, Mode::Running | Mode::Hold | Mode::Switching);
+            if armed && before.owner != 0 && before.owner != sender && request == Request::Stop {
+                prop_assert_eq!((s.stopped_owner, s.stopped_by, s.owner), (before.owner, sender, 0));
+            }
+            for _ in 0..=gap {
+                b.cycle();
+            }
+        }
+    }
+}
