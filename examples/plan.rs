@@ -34,7 +34,7 @@ fn main() -> Result<(), rbrps::model::ModelError> {
     let a = near_home(&model, [-0.02, 0.01, 0.0, 0.01, 0.0, -0.02]);
     let b = near_home(&model, [0.02, -0.01, 0.001, -0.01, 0.02, 0.03]);
     match maneuver_then_plan(&model, &a, &b, 40) {
-        Ok(plan) => println!("plan: {} steps, cost {:.3}", plan.steps.len(), plan.cost),
+        Ok(plan) => println!("plan: {} steps, cost {:.3}", plan.steps().len(), plan.cost),
         Err(e) => println!("no plan: {e}"),
     }
     Ok(())
@@ -46,7 +46,7 @@ fn a_small_roadmap_gives_a_plan_from_start_to_goal() {
     let a = near_home(&model, [-0.02, 0.01, 0.0, 0.01, 0.0, -0.02]);
     let b = near_home(&model, [0.02, -0.01, 0.001, -0.01, 0.02, 0.03]);
     let plan = maneuver_then_plan(&model, &a, &b, 8).expect("a plan");
-    assert_eq!(plan.start.pose, a.to_array());
-    assert_eq!(plan.goal.pose, b.to_array());
-    assert!(!plan.steps.is_empty() && plan.cost > 0.0);
+    assert_eq!(plan.start.pose.to_array(), a.to_array());
+    assert_eq!(plan.goal.pose.to_array(), b.to_array());
+    assert!(!plan.steps().is_empty() && plan.cost > 0.0);
 }

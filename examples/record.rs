@@ -29,7 +29,7 @@ fn record(model: &RobotModel, samples: usize, out: &Path) -> Result<Plan, Box<dy
     viz::plan_blueprint(model).send(&rec)?;
     viz::log_robot(&rec, model, &scene)?;
     viz::log_roadmap(&rec, model, &roadmap, Some(&route))?;
-    viz::log_plan(&rec, model, &scene, &viz::simulate(model, &plan)?)?;
+    viz::log_plan(&rec, model, &scene, &rbrps::plan::playback::play_back(model, &plan)?)?;
     rec.flush_blocking()?;
     Ok(plan)
 }
@@ -41,7 +41,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     let plan = record(&model, 30, &out)?;
     println!(
         "{} plan steps recorded to {} (open it with `rerun {}`)",
-        plan.steps.len(),
+        plan.steps().len(),
         out.display(),
         out.display()
     );
@@ -53,6 +53,6 @@ fn the_recording_is_written() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("example.rrd");
     let plan = record(&RobotModel::builtin(), 8, &out).expect("a recorded plan");
-    assert!(!plan.steps.is_empty());
+    assert!(!plan.steps().is_empty());
     assert!(std::fs::metadata(&out).unwrap().len() > 1000, "the file holds the recording");
 }

@@ -10,7 +10,7 @@ use rbrps::ipc::services::ClientPorts;
 use rbrps::kinematics::Pose;
 use rbrps::maneuver::{Configuration, ManeuverOptions, best_via_pose};
 use rbrps::model::RobotModel;
-use rbrps::plan::{Drive, FORMAT, Plan, PlanConfiguration, Step};
+use rbrps::plan::{Drive, Plan, PlanConfiguration, Step};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -78,13 +78,13 @@ fn maneuver(model: &RobotModel, from: &Configuration, to: &Configuration, steps:
     let drive = |a: &Configuration, b: &Configuration| Step::Drive {
         drive: Drive {
             lengths: b.lengths,
-            pose: b.pose.to_array(),
+            pose: b.pose,
             duration: Some(model.drive_duration(&a.lengths, &b.lengths)),
         },
     };
-    steps.push(Step::Lock { lock: order.first.one_based() });
+    steps.push(Step::Lock { lock: order.first });
     steps.push(drive(from, &via));
-    steps.push(Step::Lock { lock: order.second.one_based() });
+    steps.push(Step::Lock { lock: order.second });
     steps.push(drive(&via, to));
 }
 
@@ -101,16 +101,9 @@ fn two_maneuver_plan(model: &RobotModel) -> Plan {
     let mut steps = Vec::new();
     maneuver(model, &home, &mid, &mut steps);
     maneuver(model, &mid, &goal, &mut steps);
-    Plan {
-        format: FORMAT.into(),
-        start: (&home).into(),
-        goal: PlanConfiguration::from(&goal),
-        steps,
-        cost: 0.0,
-        duration: None,
-        summary: None,
-        model_hash: Some(model.hash()),
-    }
+    let mut plan = Plan::new((&home).into(), PlanConfiguration::from(&goal), steps, 0.0).unwrap();
+    plan.model_hash = Some(model.hash());
+    plan
 }
 
 #[test]
@@ -180,12 +173,13 @@ fn killing_the_controller_mid_plan_makes_execute_fail_within_300_ms() {
 fn a_plan_that_starts_with_a_drive_or_a_missing_file_is_bad_input() {
     let model = RobotModel::builtin();
     let link = Link::new("xbad");
-    let mut plan = two_maneuver_plan(&model);
+    let plan = two_maneuver_plan(&model);
     let mut other = plan.clone();
     other.model_hash = Some("0123456789abcdef".repeat(4));
     let other_robot = link.write("other-robot.json", &other.to_json());
-    plan.steps.remove(0);
-    let drive_first = link.write("drive-first.json", &plan.to_json());
+    let mut json: serde_json::Value = serde_json::from_str(&plan.to_json()).unwrap();
+    json["steps"].as_array_mut().unwrap().remove(0);
+    let drive_first = link.write("drive-first.json", &json.to_string());
     let missing = link.files.path().join("missing.json");
     let garbage = link.write("garbage.json", "{not json");
     for file in [&drive_first, &missing, &garbage, &other_robot] {
@@ -223,10 +217,11 @@ fn a_rig_that_is_not_at_the_plans_start_is_refused_before_anything_moves() {
     let mut plan = two_maneuver_plan(&model);
     // A plan that is valid on its own (every drive checked by the kinematics), but starts 2 cm from home.
     let away = Configuration::at(&model, &Pose::from_array([0.02, 0.0, 0.3, 0.0, 0.0, 0.0]));
-    let goal = Configuration::at(&model, &Pose::from_array(plan.goal.pose));
-    plan.start = (&away).into();
-    plan.steps.clear();
-    maneuver(&model, &away, &goal, &mut plan.steps);
+    let goal = Configuration::at(&model, &plan.goal.pose);
+    let mut steps = Vec::new();
+    maneuver(&model, &away, &goal, &mut steps);
+    plan = Plan::new((&away).into(), plan.goal, steps, 0.0).unwrap();
+    plan.model_hash = Some(model.hash());
     let file = link.write("plan.json", &plan.to_json());
     let _controller = link.controller();
     let watcher = link.wait_alive();

@@ -13,7 +13,7 @@ use proptest::sample::Index;
 use rbrps::kinematics::Pose;
 use rbrps::maneuver::{Configuration, ManeuverOptions, best_via_pose};
 use rbrps::model::{BUILTIN_URDF, RobotModel};
-use rbrps::plan::{Drive, FORMAT, Plan, PlanConfiguration, Step};
+use rbrps::plan::{Drive, Plan, PlanConfiguration, Step};
 use rbrps::rig::maestro::RigFile;
 use rbrps::roadmap::{BuildOptions, QueryOptions, SimplifyOptions, build, from_json, query, to_json};
 use std::sync::OnceLock;
@@ -45,26 +45,18 @@ fn plan_json() -> &'static str {
         let drive = |a: &Configuration, b: &Configuration| Step::Drive {
             drive: Drive {
                 lengths: b.lengths,
-                pose: b.pose.to_array(),
+                pose: b.pose,
                 duration: Some(m.drive_duration(&a.lengths, &b.lengths)),
             },
         };
         let steps = vec![
-            Step::Lock { lock: order.first.one_based() },
+            Step::Lock { lock: order.first },
             drive(&home, &via),
-            Step::Lock { lock: order.second.one_based() },
+            Step::Lock { lock: order.second },
             drive(&via, &goal),
         ];
-        let plan = Plan {
-            format: FORMAT.into(),
-            start: (&home).into(),
-            goal: PlanConfiguration::from(&goal),
-            steps,
-            cost: 1.0,
-            duration: None,
-            summary: None,
-            model_hash: Some(m.hash()),
-        };
+        let mut plan = Plan::new((&home).into(), PlanConfiguration::from(&goal), steps, 1.0).unwrap();
+        plan.model_hash = Some(m.hash());
         plan.validate(m).expect("the seed plan is valid");
         plan.to_json()
     })

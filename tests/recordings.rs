@@ -215,17 +215,16 @@ fn small_plan() -> (rbrps::model::RobotModel, rbrps::plan::Plan) {
 
 #[test]
 fn the_played_back_plan_follows_the_plan() {
-    use rbrps::kinematics::Pose;
     use rbrps::plan::Step;
     let (model, plan) = small_plan();
-    let traj = rbrps::viz::simulate(&model, &plan).unwrap();
-    assert_eq!(traj.events.len(), plan.steps.len());
+    let traj = rbrps::plan::playback::play_back(&model, &plan).unwrap();
+    assert_eq!(traj.events.len(), plan.steps().len());
     assert!((traj.duration - plan.duration.unwrap()).abs() < 1e-9);
     assert!(traj.samples.windows(2).all(|w| w[1].time >= w[0].time), "time never goes back");
     // Every drive ends where the plan says, with the lengths it asks for.
-    for (event, step) in traj.events.iter().zip(&plan.steps) {
+    for (event, step) in traj.events.iter().zip(plan.steps()) {
         if let Step::Drive { drive } = step {
-            let d = event.state.pose.distance(&Pose::from_array(drive.pose), model.characteristic_length());
+            let d = event.state.pose.distance(&drive.pose, model.characteristic_length());
             assert!(d < 1e-6, "step {}: {d}", event.step);
             for k in 0..4 {
                 assert!((event.state.lengths[k] - drive.lengths[k]).abs() < 1e-9);
@@ -239,17 +238,21 @@ fn the_played_back_plan_follows_the_plan() {
             assert!((w[1].phi[k] - w[0].phi[k]).abs() < 1e-12, "leg {} turned while locked", k + 1);
         }
     }
-    let drives = plan.steps.iter().filter(|s| matches!(s, Step::Drive { .. })).count();
-    assert_eq!(traj.samples.len(), 1 + drives * (rbrps::viz::SAMPLES_PER_DRIVE - 1));
+    let drives = plan.steps().iter().filter(|s| matches!(s, Step::Drive { .. })).count();
+    assert_eq!(traj.samples.len(), 1 + drives * (rbrps::plan::playback::SAMPLES_PER_DRIVE - 1));
     assert_eq!(traj.via.len(), drives.div_ceil(2));
 }
 
 #[test]
 fn a_plan_that_cannot_be_driven_is_an_error_not_a_recording() {
-    let (model, mut plan) = small_plan();
-    plan.steps.retain(|s| matches!(s, rbrps::plan::Step::Drive { .. }));
-    let err = rbrps::viz::simulate(&model, &plan).unwrap_err();
-    assert!(err.to_string().contains("before any lock"), "{err}");
+    // The last drive to 5 cm legs: no assembly (the base anchors are 10 cm further out than the platform's).
+    let (model, plan) = small_plan();
+    let mut steps = plan.steps().to_vec();
+    let Some(rbrps::plan::Step::Drive { drive }) = steps.last_mut() else { panic!("a plan ends driving") };
+    drive.lengths = [0.05; 4];
+    let bad = plan.with_steps(steps).unwrap();
+    let err = rbrps::plan::playback::play_back(&model, &bad).unwrap_err();
+    assert!(err.to_string().contains("could not be tracked"), "{err}");
 }
 
 #[test]

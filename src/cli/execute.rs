@@ -88,14 +88,13 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &ExecuteArgs) -> CliResult {
         .check()?;
     let scene = args.recording.scene(model)?;
     let plan = load_plan(&args.plan, model)?;
-    let trajectory = trajectory_from_plan(model, &plan)
-        .map_err(|e| Failure::input(anyhow!("{}: {e}", args.plan.display())))?;
+    let trajectory = trajectory_from_plan(model, &plan);
     let settings = args.link.settings();
     settings.config().map_err(Failure::input)?;
     let mut options = ExecutorOptions::new(settings);
     options.heartbeat_timeout = Duration::from_millis(heartbeat);
     options.connect_timeout = Duration::from_millis(connect_ms);
-    let mut json = ExecuteJson { steps: plan.steps.len(), ..Default::default() };
+    let mut json = ExecuteJson { steps: plan.steps().len(), ..Default::default() };
     // From here on every exit is a failed task or success, and with --json prints exactly one object.
     let mut exec = connect(options).or_else(|f| failed(cli, &mut json, f))?;
     check_not_in_fault(exec.state(), &mut json).or_else(|f| failed(cli, &mut json, f))?;
@@ -123,7 +122,7 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &ExecuteArgs) -> CliResult {
         l.observe(since, &Progress { item: done, t_s: 0.0, planned: state.targets, state });
         let (text, ok) = match &outcome {
             Ok(_) => ("plan completed".to_string(), true),
-            Err(e) => (format!("stopped after {done} of {} steps: {e}", plan.steps.len()), false),
+            Err(e) => (format!("stopped after {done} of {} steps: {e}", plan.steps().len()), false),
         };
         match l.finish(since, &text, ok) {
             Ok(path) => json.recording = path,
@@ -142,7 +141,7 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &ExecuteArgs) -> CliResult {
             };
             json.steps_done = done;
             json.faults = fault::names(bits);
-            let what = format!("after {done} of {} steps: {e}{}", plan.steps.len(), what_to_do(&e));
+            let what = format!("after {done} of {} steps: {e}{}", plan.steps().len(), what_to_do(&e));
             failed(cli, &mut json, Failure::task(anyhow!(what)))
         }
     }
@@ -250,7 +249,7 @@ fn check_at_start(state: &State, plan: &Plan) -> Result<(), Failure> {
 }
 
 fn progress_bar(plan: &Plan) -> ProgressBar {
-    let bar = ProgressBar::new(plan.steps.len() as u64);
+    let bar = ProgressBar::new(plan.steps().len() as u64);
     let style = ProgressStyle::with_template("{bar:30} {pos}/{len} steps  {elapsed}  {msg}")
         .expect("a valid template");
     bar.set_style(style);
@@ -264,12 +263,12 @@ fn observe(bar: &ProgressBar, plan: &Plan, p: &Progress, done: &mut usize) {
     }
     *done = p.item;
     bar.set_position(p.item as u64);
-    bar.set_message(plan.steps.get(p.item).map_or("arriving".into(), step_text));
+    bar.set_message(plan.steps().get(p.item).map_or("arriving".into(), step_text));
 }
 
 fn step_text(step: &Step) -> String {
     match step {
-        Step::Lock { lock } => format!("lock legs {},{}", lock[0], lock[1]),
+        Step::Lock { lock } => format!("lock legs {lock}"),
         Step::Drive { drive } => format!("drive to {} m", list(&drive.lengths, 4)),
     }
 }
@@ -278,7 +277,7 @@ fn step_text(step: &Step) -> String {
 fn finished(model: &RobotModel, plan: &Plan, report: &ExecutionReport, json: &mut ExecuteJson) {
     let state = &report.final_state;
     json.completed = true;
-    json.steps_done = plan.steps.len();
+    json.steps_done = plan.steps().len();
     json.max_length_error_m = Some(report.max_length_error);
     json.ramped = Some(report.ramped);
     json.faults = fault::names(state.faults);
@@ -288,7 +287,7 @@ fn finished(model: &RobotModel, plan: &Plan, report: &ExecutionReport, json: &mu
         pose_by_fk(model, plan, &state.lengths).map(|p| (p, "forward kinematics"))
     };
     if let Some((pose, source)) = measured {
-        let goal = Pose::from_array(plan.goal.pose);
+        let goal = plan.goal.pose;
         json.final_pose = Some(pose.to_array());
         json.pose_source = Some(source);
         json.pose_error_m = Some((pose.translation - goal.translation).norm());
@@ -327,7 +326,7 @@ impl Live {
         plan: &Plan,
     ) -> Result<Option<Self>, Failure> {
         let Some(recorder) = args.open("rbrps execute", execution_blueprint(model))? else { return Ok(None) };
-        let log = LiveLog::start(&recorder.rec, model, scene, Pose::from_array(plan.start.pose))
+        let log = LiveLog::start(&recorder.rec, model, scene, plan.start.pose)
             .map_err(|e| Failure::task(anyhow!("cannot start the recording: {e}")))?;
         Ok(Some(Self { recorder, log, failed: false }))
     }

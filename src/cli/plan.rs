@@ -283,12 +283,12 @@ fn record(
 ) -> Result<Option<Finished>, Failure> {
     let Some(recorder) = args.open("rbrps plan", viz::plan_blueprint(model))? else { return Ok(None) };
     let rec = &recorder.rec;
-    let trajectory = viz::simulate(model, plan).map_err(Failure::task)?;
+    let trajectory = rbrps::plan::playback::play_back(model, plan).map_err(Failure::task)?;
     viz::log_robot(rec, model, scene).map_err(Failure::task)?;
     viz::log_roadmap(rec, model, roadmap, Some(route)).map_err(Failure::task)?;
     viz::log_plan(rec, model, scene, &trajectory).map_err(Failure::task)?;
     // The singularity landscape at the start's height and orientation, for every pair.
-    let s = plan.start.pose;
+    let s = plan.start.pose.to_array();
     let h = model.home.translation;
     let spec =
         GridSpec { centre: [h.x, h.y], half_width: 0.1, z: s[2], rpy: [s[3], s[4], s[5]], resolution: 61 };
@@ -300,11 +300,16 @@ fn record(
 fn text(j: &PlanJson) -> String {
     let mut s = String::new();
     let Some(plan) = &j.plan else { return s };
-    let _ = writeln!(s, "plan from {} to {}", list(&plan.start.pose, 3), list(&plan.goal.pose, 3));
-    for (k, step) in plan.steps.iter().enumerate() {
+    let _ = writeln!(
+        s,
+        "plan from {} to {}",
+        list(&plan.start.pose.to_array(), 3),
+        list(&plan.goal.pose.to_array(), 3)
+    );
+    for (k, step) in plan.steps().iter().enumerate() {
         let _ = match step {
             Step::Lock { lock } => {
-                writeln!(s, "{:>3}. lock legs {},{} (release the others)", k + 1, lock[0], lock[1])
+                writeln!(s, "{:>3}. lock legs {lock} (release the others)", k + 1)
             }
             Step::Drive { drive } => writeln!(
                 s,
@@ -312,7 +317,7 @@ fn text(j: &PlanJson) -> String {
                 k + 1,
                 list(&drive.lengths, 4),
                 drive.duration.map_or(String::new(), |d| format!(" ({d:.2} s)")),
-                list(&drive.pose, 4)
+                list(&drive.pose.to_array(), 4)
             ),
         };
     }

@@ -38,7 +38,7 @@
 
 pub mod from_plan;
 
-pub use from_plan::{START_TOLERANCE, TrajectoryError, pair_of, pose_by_fk, trajectory_from_plan};
+pub use from_plan::{pose_by_fk, trajectory_from_plan};
 
 use crate::controller::Mode;
 use crate::ipc::payload::{Command, CommandKind, State};

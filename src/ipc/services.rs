@@ -151,7 +151,8 @@ impl ClientPorts {
         self.send(command)?;
         loop {
             if let Some(state) = self.latest_state()?
-                && (state.last_sequence == command.sequence || state.last_refused_sequence == command.sequence)
+                && (state.last_sequence == command.sequence
+                    || state.last_refused_sequence == command.sequence)
             {
                 return Ok(Some(state));
             }

@@ -55,6 +55,12 @@ impl LockedPair {
         k == self.i || k == self.j
     }
 
+    /// The pair of two distinct 1-based legs as written in files (in any order); `None` if equal or not
+    /// from 1 to 4.
+    pub fn from_one_based([a, b]: [usize; 2]) -> Option<Self> {
+        Self::new(a.checked_sub(1)?, b.checked_sub(1)?)
+    }
+
     /// 1-based, as in files and on the command line.
     pub fn one_based(self) -> [usize; 2] {
         [self.i + 1, self.j + 1]

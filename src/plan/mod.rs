@@ -10,67 +10,76 @@ use crate::model::RobotModel;
 use crate::roadmap::Route;
 use serde::{Deserialize, Serialize};
 
+mod file;
+pub mod playback;
 mod validate;
-pub use validate::{MAX_PLAN_SECONDS, MAX_STEP_SECONDS};
+pub use validate::{MAX_PLAN_SECONDS, MAX_STEP_SECONDS, START_TOLERANCE};
 
 /// The `format` key of a plan file.
 pub const FORMAT: &str = "rbrps-plan/1";
 
-/// A configuration as written in the plan.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// A configuration of the plan: the pose, its leg lengths and the legs' `phi`.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlanConfiguration {
-    pub pose: [f64; 6],
+    pub pose: Pose,
     pub lengths: [f64; 4],
     pub phi: [f64; 4],
 }
 
 impl From<&Configuration> for PlanConfiguration {
     fn from(c: &Configuration) -> Self {
-        Self { pose: c.pose.to_array(), lengths: c.lengths, phi: c.phi }
+        Self { pose: c.pose, lengths: c.lengths, phi: c.phi }
     }
 }
 
 /// A drive step: the four lengths move linearly, together, to `lengths`; the platform should end at `pose`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Drive {
     pub lengths: [f64; 4],
-    pub pose: [f64; 6],
+    pub pose: Pose,
     /// Seconds, at the actuator speed limit (the slowest leg sets it).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub duration: Option<f64>,
 }
 
 /// One step of a plan.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(untagged)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Step {
-    /// Afterwards exactly these legs (1-based) are locked; the new ones lock before the old ones release.
+    /// Afterwards exactly these legs are locked; the new ones lock before the old ones release.
     Lock {
-        lock: [usize; 2],
+        lock: LockedPair,
     },
     Drive {
         drive: Drive,
     },
 }
 
-/// A plan file.
+/// A plan: what it does ([`Plan::steps`]) and what it costs. A `Plan` value is well formed — finite
+/// numbers, durations from 0 to [`MAX_STEP_SECONDS`], a lock before the first drive — because the steps can
+/// only be set through [`Plan::new`] or read from a file; whether this robot can follow it is
+/// [`Plan::validate`]'s question. Its JSON form (`rbrps-plan/1`) is in `file.rs`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "file::PlanFile", into = "file::PlanFile")]
 pub struct Plan {
-    pub format: String,
     pub start: PlanConfiguration,
     pub goal: PlanConfiguration,
-    pub steps: Vec<Step>,
+    steps: Vec<Step>,
     pub cost: f64,
     /// Sum of the drive durations (s).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub duration: Option<f64>,
     /// What the plan costs (SPEC §4 `summary`); absent in plans written by other programs.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub summary: Option<Summary>,
     /// [`RobotModel::hash`] of the robot the plan was made for (an extra key of SPEC §4; plans without it
     /// are accepted for any robot).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub model_hash: Option<String>,
+}
+
+/// A drive with the pair that is locked while it runs (the last lock step's), numbered from 1 as in the
+/// plan file.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LockedDrive<'a> {
+    pub step: usize,
+    pub pair: LockedPair,
+    pub drive: &'a Drive,
 }
 
 /// What a plan costs, as the person at the rig judges it (SPEC §4 `summary`).
@@ -137,36 +146,61 @@ pub enum PlanError {
 }
 
 impl Plan {
+    /// A plan of `steps` from `start` to `goal`, checked to be well formed: every number finite, every
+    /// duration from 0 to [`MAX_STEP_SECONDS`], a lock before the first drive. The first problem names its
+    /// step (from 1).
+    pub fn new(
+        start: PlanConfiguration,
+        goal: PlanConfiguration,
+        steps: Vec<Step>,
+        cost: f64,
+    ) -> Result<Self, PlanError> {
+        if !finite(&start) {
+            return Err(PlanError::BadStart("the start has a value that is not a finite number".into()));
+        }
+        if !finite(&goal) {
+            return Err(PlanError::BadPlan("the goal has a value that is not a finite number".into()));
+        }
+        let mut locked = false;
+        for (k, s) in steps.iter().enumerate() {
+            let bad = |problem: String| PlanError::BadStep { step: k + 1, problem };
+            match s {
+                Step::Lock { .. } => locked = true,
+                Step::Drive { .. } if !locked => {
+                    let problem = "a drive before any lock step: the first step must lock a pair (all brakes \
+                                   are locked when a plan starts)";
+                    return Err(bad(problem.into()));
+                }
+                Step::Drive { drive } => check_drive(drive).map_err(bad)?,
+            }
+        }
+        Ok(Self { start, goal, steps, cost, duration: None, summary: None, model_hash: None })
+    }
+
     /// The plan that drives `route` (start = its first pose, goal = its last).
     pub fn from_route(model: &RobotModel, start: &Pose, goal: &Pose, route: &Route) -> Self {
-        let start_c = Configuration::at(model, start);
-        let goal_c = Configuration::at(model, goal);
         let mut steps = Vec::new();
         let mut locked: Option<LockedPair> = None;
-        let mut lengths = start_c.lengths;
+        let mut lengths = Configuration::at(model, start).lengths;
         let mut total = 0.0;
-        let mut drive_to =
-            |steps: &mut Vec<Step>, pair: LockedPair, pose: &Pose, locked: &mut Option<LockedPair>| {
-                if *locked != Some(pair) {
-                    steps.push(Step::Lock { lock: pair.one_based() });
-                    *locked = Some(pair);
-                }
-                let c = Configuration::at(model, pose);
-                let d = model.drive_duration(&lengths, &c.lengths);
-                total += d;
-                lengths = c.lengths;
-                steps.push(Step::Drive {
-                    drive: Drive { lengths: c.lengths, pose: pose.to_array(), duration: Some(d) },
-                });
-            };
+        let mut drive_to = |steps: &mut Vec<Step>, pair: LockedPair, pose: &Pose| {
+            if locked != Some(pair) {
+                steps.push(Step::Lock { lock: pair });
+                locked = Some(pair);
+            }
+            let c = Configuration::at(model, pose);
+            let d = model.drive_duration(&lengths, &c.lengths);
+            total += d;
+            lengths = c.lengths;
+            steps.push(Step::Drive { drive: Drive { lengths: c.lengths, pose: *pose, duration: Some(d) } });
+        };
         for leg in &route.legs {
-            drive_to(&mut steps, leg.order.first, &leg.via, &mut locked);
-            drive_to(&mut steps, leg.order.second, &leg.to, &mut locked);
+            drive_to(&mut steps, leg.order.first, &leg.via);
+            drive_to(&mut steps, leg.order.second, &leg.to);
         }
         Self {
-            format: FORMAT.into(),
-            start: (&start_c).into(),
-            goal: (&goal_c).into(),
+            start: (&Configuration::at(model, start)).into(),
+            goal: (&Configuration::at(model, goal)).into(),
             steps,
             cost: route.cost,
             duration: Some(total),
@@ -175,11 +209,49 @@ impl Plan {
         }
     }
 
+    /// The same plan with other steps (its summary and model hash kept as they are), checked as by
+    /// [`Plan::new`].
+    pub fn with_steps(&self, steps: Vec<Step>) -> Result<Self, PlanError> {
+        let plan = Self::new(self.start, self.goal, steps, self.cost)?;
+        Ok(Self {
+            duration: self.duration,
+            summary: self.summary.clone(),
+            model_hash: self.model_hash.clone(),
+            ..plan
+        })
+    }
+
+    /// The steps, in order.
+    pub fn steps(&self) -> &[Step] {
+        &self.steps
+    }
+
+    /// Every drive with the pair locked while it runs: the one rule of which brakes hold when.
+    pub fn locked_drives(&self) -> impl Iterator<Item = LockedDrive<'_>> {
+        let mut pair = None;
+        self.steps.iter().enumerate().filter_map(move |(k, s)| match s {
+            Step::Lock { lock } => {
+                pair = Some(*lock);
+                None
+            }
+            Step::Drive { drive } => pair.map(|pair| LockedDrive { step: k + 1, pair, drive }),
+        })
+    }
+
+    /// The pair locked at the end (`None` for a plan without steps).
+    pub fn last_pair(&self) -> Option<LockedPair> {
+        self.steps.iter().rev().find_map(|s| match s {
+            Step::Lock { lock } => Some(*lock),
+            Step::Drive { .. } => None,
+        })
+    }
+
     pub fn to_json(&self) -> String {
         serde_json::to_string_pretty(self).expect("plain data serialises")
     }
 
-    /// Parses and checks a plan: format, finite numbers, valid locked pairs.
+    /// Parses a plan file and checks that it is well formed (see [`Plan::new`]); the format is checked
+    /// first, so that another program's file is named as such.
     pub fn from_json(text: &str) -> Result<Self, PlanError> {
         let probe: serde_json::Value =
             serde_json::from_str(text).map_err(|e| PlanError::Corrupt(e.to_string()))?;
@@ -187,22 +259,25 @@ impl Plan {
         if format != FORMAT {
             return Err(PlanError::Foreign(format.into()));
         }
-        let plan: Plan = serde_json::from_value(probe).map_err(|e| PlanError::Corrupt(e.to_string()))?;
-        for (k, s) in plan.steps.iter().enumerate() {
-            let bad = |p: &str| PlanError::BadStep { step: k + 1, problem: p.into() };
-            match s {
-                Step::Lock { lock } => {
-                    if !(1..=4).contains(&lock[0]) || !(1..=4).contains(&lock[1]) || lock[0] == lock[1] {
-                        return Err(bad("lock needs two different legs from 1 to 4"));
-                    }
-                }
-                Step::Drive { drive } => {
-                    if drive.lengths.iter().chain(&drive.pose).any(|v| !v.is_finite()) {
-                        return Err(bad("drive has a value that is not a finite number"));
-                    }
-                }
-            }
-        }
-        Ok(plan)
+        let file: file::PlanFile =
+            serde_json::from_value(probe).map_err(|e| PlanError::Corrupt(e.to_string()))?;
+        Plan::try_from(file)
     }
+}
+
+fn finite(c: &PlanConfiguration) -> bool {
+    c.pose.is_finite() && c.lengths.iter().chain(&c.phi).all(|v| v.is_finite())
+}
+
+fn check_drive(d: &Drive) -> Result<(), String> {
+    if !d.pose.is_finite() || d.lengths.iter().any(|v| !v.is_finite()) {
+        return Err("drive has a value that is not a finite number".into());
+    }
+    if let Some(t) = d.duration
+        && !(t.is_finite() && (0.0..=MAX_STEP_SECONDS).contains(&t))
+    {
+        let t = if t.abs() < 1e9 { t.to_string() } else { format!("{t:e}") };
+        return Err(format!("duration {t} s is not a number of seconds from 0 to {MAX_STEP_SECONDS}"));
+    }
+    Ok(())
 }

@@ -1,11 +1,12 @@
-//! The check of a plan read from a file, done completely before the first command goes to a rig: the start
-//! fits the robot, the steps lock before they drive, every duration is a finite, non-negative and bounded
-//! number of seconds, and every drive is one the structure can take — tracked by the same local forward
+//! The check of a plan against the robot, done completely before the first command goes to a rig (what a
+//! plan is by itself — finite numbers, pairs, bounded durations, a lock before the first drive — holds for
+//! every `Plan` already): the start fits the robot, no drive takes longer than a bounded time at the
+//! actuator speed limits, and every drive is one the structure can take — tracked by the same local forward
 //! kinematics as ValidPath (`maneuver::drive`) from the previous pose with the locked pair holding its
 //! phi, within every joint range, collision-free, clear of parallel singularities, and ending at the step's
 //! pose. On the servo card nothing else would notice a drive the structure cannot follow.
 
-use super::{Plan, PlanError, Step};
+use super::{LockedDrive, Plan, PlanError};
 use crate::kinematics::{LockedPair, Pose, inverse_position, leg_states};
 use crate::maneuver::{Drive, PathOptions, drive};
 use crate::model::{LEGS, RobotModel};
@@ -25,27 +26,14 @@ fn tracking() -> PathOptions {
 impl Plan {
     /// Checks the whole plan against `model`; the first problem found, naming its step (from 1).
     pub fn validate(&self, model: &RobotModel) -> Result<(), PlanError> {
-        let start = Pose::from_array(self.start.pose);
-        check_start(model, self, &start)?;
-        let (mut pose, mut lengths) = (start, self.start.lengths);
-        let mut pair: Option<LockedPair> = None;
+        check_start(model, self)?;
+        let (mut pose, mut lengths) = (self.start.pose, self.start.lengths);
         let mut total = 0.0;
-        for (k, step) in self.steps.iter().enumerate() {
-            let bad = |problem: String| PlanError::BadStep { step: k + 1, problem };
-            match step {
-                Step::Lock { lock } => pair = Some(pair_of(*lock).map_err(bad)?),
-                Step::Drive { drive: d } => {
-                    let Some(pair) = pair else {
-                        let problem = "a drive before any lock step: the first step must lock a pair (all \
-                                       brakes are locked when a plan starts)";
-                        return Err(bad(problem.into()));
-                    };
-                    total += seconds(model, &lengths, d).map_err(bad)?;
-                    let end = Pose::from_array(d.pose);
-                    track(model, pair, &pose, &lengths, d, &end).map_err(bad)?;
-                    (pose, lengths) = (end, d.lengths);
-                }
-            }
+        for LockedDrive { step, pair, drive: d } in self.locked_drives() {
+            let bad = |problem: String| PlanError::BadStep { step, problem };
+            total += seconds(model, &lengths, d).map_err(bad)?;
+            track(model, pair, &pose, &lengths, d).map_err(bad)?;
+            (pose, lengths) = (d.pose, d.lengths);
         }
         if total > MAX_PLAN_SECONDS {
             return Err(PlanError::BadPlan(format!(
@@ -56,19 +44,9 @@ impl Plan {
     }
 }
 
-fn pair_of(lock: [usize; 2]) -> Result<LockedPair, String> {
-    let ok = lock.iter().all(|l| (1..=LEGS).contains(l));
-    ok.then(|| LockedPair::new(lock[0] - 1, lock[1] - 1))
-        .flatten()
-        .ok_or_else(|| format!("lock {lock:?} needs two different legs from 1 to {LEGS}"))
-}
-
-fn check_start(model: &RobotModel, plan: &Plan, start: &Pose) -> Result<(), PlanError> {
+fn check_start(model: &RobotModel, plan: &Plan) -> Result<(), PlanError> {
     let bad = |m: String| PlanError::BadStart(m);
-    if !start.is_finite() || plan.start.lengths.iter().any(|l| !l.is_finite()) {
-        return Err(bad("the start pose or lengths are not finite".into()));
-    }
-    let ik = inverse_position(model, start);
+    let ik = inverse_position(model, &plan.start.pose);
     if let Some(v) = ik.violations.first() {
         return Err(bad(format!("the start pose is out of reach ({v})")));
     }
@@ -83,18 +61,9 @@ fn check_start(model: &RobotModel, plan: &Plan, start: &Pose) -> Result<(), Plan
     Ok(())
 }
 
-/// The drive's time: its `duration` where it asks for one, at least its time at the actuator speed limits;
-/// both must be finite, non-negative and at most [`MAX_STEP_SECONDS`].
+/// The drive's time: its `duration` where it asks for one (a well-formed plan's are from 0 to
+/// [`MAX_STEP_SECONDS`]), at least its time at the actuator speed limits, which must be at most that too.
 fn seconds(model: &RobotModel, from: &[f64; LEGS], d: &super::Drive) -> Result<f64, String> {
-    if d.lengths.iter().chain(&d.pose).any(|v| !v.is_finite()) {
-        return Err("drive has a value that is not a finite number".into());
-    }
-    if let Some(t) = d.duration
-        && !(t.is_finite() && (0.0..=MAX_STEP_SECONDS).contains(&t))
-    {
-        let t = if t.abs() < 1e9 { t.to_string() } else { format!("{t:e}") };
-        return Err(format!("duration {t} s is not a number of seconds from 0 to {MAX_STEP_SECONDS}"));
-    }
     let fastest = model.drive_duration(from, &d.lengths);
     if !(fastest.is_finite() && fastest <= MAX_STEP_SECONDS) {
         return Err(format!(
@@ -104,18 +73,17 @@ fn seconds(model: &RobotModel, from: &[f64; LEGS], d: &super::Drive) -> Result<f
     Ok(d.duration.unwrap_or(0.0).max(fastest))
 }
 
-/// Tracks the drive from `pose` with `pair` locked at its phi there; it must reach `end`.
+/// Tracks the drive from `pose` with `pair` locked at its phi there; it must reach the drive's pose.
 fn track(
     model: &RobotModel,
     pair: LockedPair,
     pose: &Pose,
     from: &[f64; LEGS],
     d: &super::Drive,
-    end: &Pose,
 ) -> Result<(), String> {
     let legs = leg_states(model, pose);
     let phi = pair.locked().map(|k| legs[k].phi);
-    let motion = Drive { pair, phi, from: *from, to: d.lengths, start: *pose, end: *end };
+    let motion = Drive { pair, phi, from: *from, to: d.lengths, start: *pose, end: d.pose };
     drive(model, &motion, &tracking()).map(|_| ()).map_err(|status| {
         let [i, j] = pair.one_based();
         format!(

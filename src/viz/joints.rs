@@ -9,11 +9,11 @@
 //! it in f32) and `Scalars` with the joint position in f64 (the floating joint: x, y, z, roll, pitch, yaw), so
 //! the closure can be checked from the recording to f64 precision.
 
-use super::trajectory::Sample;
 use super::urdf::{UrdfScene, joint_transform, quaternion, v3};
 use super::{STEP, TIME, VizError};
 use crate::kinematics::leg_state;
 use crate::model::{LEGS, RobotModel};
+use crate::plan::playback::Sample;
 use nalgebra::UnitQuaternion;
 use rerun::{RecordingStream, Scalars, TimeColumn, Transform3D};
 

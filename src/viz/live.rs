@@ -15,10 +15,10 @@
 
 use super::robot::log_sample;
 use super::series::style;
-use super::trajectory::{Sample, sample_at};
 use super::{TIME, UrdfScene, VizError, colors};
 use crate::kinematics::{Closure, LockedPair, NewtonOptions, Pose, leg_states};
 use crate::model::{LEGS, RobotModel};
+use crate::plan::playback::{Sample, sample_at};
 use rerun::{RecordingStream, Scalars, TextLog, TextLogLevel};
 
 /// Robot drawings per second of execution.

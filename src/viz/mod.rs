@@ -37,7 +37,7 @@
 //! let scene = viz::UrdfScene::new(&model)?; // the robot as its URDF draws it
 //! viz::log_robot(&rec, &model, &scene)?;
 //! viz::log_roadmap(&rec, &model, &roadmap, Some(&route))?;
-//! viz::log_plan(&rec, &model, &scene, &viz::simulate(&model, &plan)?)?;
+//! viz::log_plan(&rec, &model, &scene, &rbrps::plan::playback::play_back(&model, &plan)?)?;
 //! rec.flush_blocking()?; // the file is complete (footer written) once flushed or dropped
 //! drop(rec);
 //! assert!(std::fs::metadata(&path)?.len() > 0);
@@ -55,7 +55,6 @@ mod plan;
 mod roadmap;
 mod robot;
 mod series;
-mod trajectory;
 mod urdf;
 
 pub use blueprint::{Layout, execution_blueprint, plan_blueprint, roadmap_blueprint, singularity_blueprint};
@@ -65,7 +64,6 @@ pub use live::{LiveLog, Observation, ROBOT_RATE_HZ};
 pub use plan::log_plan;
 pub use roadmap::{GRAPH_SCALE, log_roadmap};
 pub use robot::{log_pose, log_robot};
-pub use trajectory::{SAMPLES_PER_DRIVE, Sample, StepEvent, Trajectory, simulate};
 pub use urdf::{TF_STATIC, UrdfScene};
 
 /// The application id of every rbrps recording.
@@ -78,10 +76,8 @@ pub const STEP: &str = "step";
 /// Why a recording could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum VizError {
-    #[error("plan step {step}: {problem}")]
-    BadStep { step: usize, problem: String },
-    #[error("plan step {step}: the platform could not be tracked at {:.0}% of the drive: {reason}", fraction * 100.0)]
-    Tracking { step: usize, fraction: f64, reason: String },
+    #[error(transparent)]
+    Playback(#[from] crate::plan::playback::PlaybackError),
     #[error("the URDF: {0}")]
     Urdf(String),
     #[error("the mesh '{file}' of link '{link}': {reason}")]

@@ -6,10 +6,10 @@
 
 use super::robot::{log_states, step_index, time_index};
 use super::series::log_series;
-use super::trajectory::Trajectory;
 use super::urdf::{UrdfScene, v3};
 use super::{STEP, TIME, VizError, colors};
 use crate::model::RobotModel;
+use crate::plan::playback::Playback;
 use rerun::{LineStrips3D, Points3D, RecordingStream, TextDocument, TextLog, TimeColumn};
 
 // Sizes in UI points (negative radii), not metres: the markers read the same in the robot's view (half a
@@ -26,7 +26,7 @@ pub fn log_plan(
     rec: &RecordingStream,
     model: &RobotModel,
     scene: &UrdfScene,
-    traj: &Trajectory,
+    traj: &Playback,
 ) -> Result<(), VizError> {
     log_states(rec, model, scene, &traj.samples, &time_index(&traj.samples))?;
     // The state at the end of every step, on both timelines (step 0 = the start).
@@ -43,7 +43,7 @@ pub fn log_plan(
 }
 
 /// Start, goal, via poses and the path of the platform centre (static).
-fn log_markers(rec: &RecordingStream, traj: &Trajectory) -> Result<(), VizError> {
+fn log_markers(rec: &RecordingStream, traj: &Playback) -> Result<(), VizError> {
     let first = traj.samples.first().expect("a trajectory starts somewhere");
     let last = traj.samples.last().expect("a trajectory ends somewhere");
     rec.log_static(
@@ -80,7 +80,7 @@ fn log_markers(rec: &RecordingStream, traj: &Trajectory) -> Result<(), VizError>
 }
 
 /// The maneuver sequence as a text log, one entry per step (and the start), on both timelines.
-fn log_text(rec: &RecordingStream, traj: &Trajectory) -> Result<(), VizError> {
+fn log_text(rec: &RecordingStream, traj: &Playback) -> Result<(), VizError> {
     let p = traj.samples[0].pose.to_array();
     let mut texts = vec![format!(
         "start at x,y,z = {:.4}, {:.4}, {:.4} m, roll,pitch,yaw = {:.4}, {:.4}, {:.4} rad; plan of {} steps, {:.1} s",

@@ -8,11 +8,11 @@
 //! animated).
 
 use super::joints::{Index, log_joints, log_joints_now};
-use super::trajectory::Sample;
 use super::urdf::{UrdfScene, v3};
 use super::{VizError, colors};
 use crate::kinematics::Pose;
 use crate::model::{LEGS, RobotModel};
+use crate::plan::playback::Sample;
 use rerun::{
     CoordinateFrame, Cylinders3D, FillMode, LineStrips3D, Points3D, RecordingStream, ViewCoordinates,
 };
@@ -75,7 +75,7 @@ pub fn log_pose(
     scene: &UrdfScene,
     pose: &Pose,
 ) -> Result<(), VizError> {
-    let sample = super::trajectory::at_rest(model, pose);
+    let sample = crate::plan::playback::at_rest(model, pose);
     log_states(rec, model, scene, &[sample], &Index { time: vec![0.0], step: Some(vec![0]) })
 }
 

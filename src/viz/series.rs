@@ -2,10 +2,10 @@
 //! planner's threshold, `log10` of the paper's `n` where defined), as `Scalars` columns with static `SeriesLines`
 //! styling.
 
-use super::trajectory::Trajectory;
 use super::{TIME, VizError, colors};
 use crate::maneuver::PathOptions;
 use crate::model::LEGS;
+use crate::plan::playback::Playback;
 use rerun::{Color, RecordingStream, Scalars, SeriesLines, TimeColumn};
 
 pub(crate) fn style(
@@ -29,7 +29,7 @@ fn column(rec: &RecordingStream, path: &str, times: Vec<f64>, values: Vec<f64>) 
 }
 
 /// All series of `traj` on the `time` timeline.
-pub fn log_series(rec: &RecordingStream, traj: &Trajectory) -> Result<(), VizError> {
+pub fn log_series(rec: &RecordingStream, traj: &Playback) -> Result<(), VizError> {
     let times: Vec<f64> = traj.samples.iter().map(|s| s.time).collect();
     for k in 0..LEGS {
         let name = format!("leg{}", k + 1);

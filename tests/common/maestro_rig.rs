@@ -136,7 +136,7 @@ pub fn default_plan() -> &'static Path {
 pub fn plan_polyline(path: &Path) -> Vec<[f64; 4]> {
     let plan = rbrps::plan::Plan::from_json(&std::fs::read_to_string(path).unwrap()).unwrap();
     let mut lengths = vec![plan.start.lengths];
-    for step in &plan.steps {
+    for step in plan.steps() {
         if let rbrps::plan::Step::Drive { drive } = step {
             lengths.push(drive.lengths);
         }

@@ -1,11 +1,22 @@
 //! A plan played back: the robot's state at a few dozen instants of every drive, simulated the way the rig
 //! moves — the four lengths linear in time at the actuator speed, the locked legs keeping their `phi`, the
-//! platform tracked by [`Closure::solve_near`] from the previous pose. Pure: no Rerun here.
+//! platform tracked by [`Closure::solve_near`] from the previous pose — what the recordings draw and the
+//! simulated rig should repeat. Knows plans and kinematics; knows nothing of Rerun, the rig or files.
 
-use super::VizError;
+use super::{Plan, Step};
 use crate::kinematics::{Closure, LockedPair, NewtonOptions, Pose, leg_states, singularity};
 use crate::model::{LEGS, RobotModel};
-use crate::plan::{Plan, Step};
+
+/// A drive the platform could not be tracked along (the structure cannot follow the lengths there).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("plan step {step}: the platform could not be tracked at {:.0}% of the drive: {reason}", fraction * 100.0)]
+pub struct PlaybackError {
+    /// The drive, numbered from 1 as in the plan file.
+    pub step: usize,
+    /// How far along the drive (0–1).
+    pub fraction: f64,
+    pub reason: String,
+}
 
 /// Samples recorded per drive (both ends included).
 pub const SAMPLES_PER_DRIVE: usize = 40;
@@ -47,7 +58,7 @@ pub struct StepEvent {
 
 /// A whole plan played back.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Trajectory {
+pub struct Playback {
     /// The start state (time 0, step 0), then every drive's samples.
     pub samples: Vec<Sample>,
     pub events: Vec<StepEvent>,
@@ -76,7 +87,7 @@ fn state(model: &RobotModel, time: f64, step: usize, pose: &Pose, locked: Option
 }
 
 /// The robot at `pose` at `time`, with `locked` holding (the live log of an execution).
-pub(crate) fn sample_at(model: &RobotModel, time: f64, pose: &Pose, locked: Option<LockedPair>) -> Sample {
+pub fn sample_at(model: &RobotModel, time: f64, pose: &Pose, locked: Option<LockedPair>) -> Sample {
     state(model, time, 0, pose, locked)
 }
 
@@ -85,16 +96,11 @@ pub fn at_rest(model: &RobotModel, pose: &Pose) -> Sample {
     state(model, 0.0, 0, pose, None)
 }
 
-/// The pair of a lock step (1-based legs), if it is one.
-fn pair_of(lock: &[usize; 2]) -> Option<LockedPair> {
-    LockedPair::new(lock[0].wrapping_sub(1), lock[1].wrapping_sub(1))
-}
-
 /// The start: no brake known yet; the measures refer to the pair that the plan locks first.
 fn start_state(model: &RobotModel, plan: &Plan) -> Sample {
-    let start = Pose::from_array(plan.start.pose);
-    let first_pair = plan.steps.iter().find_map(|s| match s {
-        Step::Lock { lock } => pair_of(lock),
+    let start = plan.start.pose;
+    let first_pair = plan.steps().iter().find_map(|s| match s {
+        Step::Lock { lock } => Some(*lock),
         Step::Drive { .. } => None,
     });
     let mut current = state(model, 0.0, 0, &start, None);
@@ -105,18 +111,17 @@ fn start_state(model: &RobotModel, plan: &Plan) -> Sample {
 }
 
 /// Plays `plan` back on `model`.
-pub fn simulate(model: &RobotModel, plan: &Plan) -> Result<Trajectory, VizError> {
+pub fn play_back(model: &RobotModel, plan: &Plan) -> Result<Playback, PlaybackError> {
     let mut current = start_state(model, plan);
     let mut samples = vec![current];
     let mut events = Vec::new();
     let mut via = Vec::new();
     let mut drives = 0usize;
-    for (k, step) in plan.steps.iter().enumerate() {
+    for (k, step) in plan.steps().iter().enumerate() {
         let number = k + 1;
         match step {
-            Step::Lock { lock } => {
-                let pair = pair_of(lock)
-                    .ok_or(VizError::BadStep { step: number, problem: "not a locked pair".into() })?;
+            Step::Lock { lock: pair } => {
+                let pair = *pair;
                 let text = match current.locked {
                     Some(old) if old != pair => format!("lock legs {pair}, then release legs {old}"),
                     Some(_) => format!("legs {pair} stay locked"),
@@ -132,17 +137,15 @@ pub fn simulate(model: &RobotModel, plan: &Plan) -> Result<Trajectory, VizError>
                 });
             }
             Step::Drive { drive } => {
-                let pair = current.locked.ok_or(VizError::BadStep {
-                    step: number,
-                    problem: "a drive before any lock step".into(),
-                })?;
+                // A Plan locks before its first drive.
+                let pair = current.locked.expect("a plan locks a pair before it drives");
                 let duration =
                     drive.duration.unwrap_or_else(|| model.drive_duration(&current.lengths, &drive.lengths));
                 let t0 = current.time;
                 let drive_samples = track(model, &current, pair, &drive.lengths, duration, number)?;
                 current = *drive_samples.last().expect("a drive has samples");
                 samples.extend(drive_samples);
-                let end = Pose::from_array(drive.pose);
+                let end = drive.pose;
                 let is_via = drives.is_multiple_of(2);
                 drives += 1;
                 if is_via {
@@ -164,7 +167,7 @@ pub fn simulate(model: &RobotModel, plan: &Plan) -> Result<Trajectory, VizError>
             }
         }
     }
-    Ok(Trajectory { duration: current.time, samples, events, via, summary: plan.summary.clone() })
+    Ok(Playback { duration: current.time, samples, events, via, summary: plan.summary.clone() })
 }
 
 fn lengths_text(l: &[f64; LEGS]) -> String {
@@ -179,7 +182,7 @@ fn track(
     to: &[f64; LEGS],
     duration: f64,
     step: usize,
-) -> Result<Vec<Sample>, VizError> {
+) -> Result<Vec<Sample>, PlaybackError> {
     let [i, j] = pair.locked();
     let mut closure = Closure { pair, phi: [from.phi[i], from.phi[j]], lengths: from.lengths };
     let newton = NewtonOptions { tolerance: 1e-11, max_iterations: 20, max_step: 0.02 };
@@ -193,7 +196,7 @@ fn track(
         closure.lengths = std::array::from_fn(|k| from.lengths[k] + s * (to[k] - from.lengths[k]));
         pose = closure
             .solve_near(model, &pose, &newton)
-            .map_err(|e| VizError::Tracking { step, fraction: s, reason: e.to_string() })?
+            .map_err(|e| PlaybackError { step, fraction: s, reason: e.to_string() })?
             .pose;
         if n.is_multiple_of(substeps) {
             let mut sample = state(model, from.time + s * duration, step, &pose, Some(pair));
