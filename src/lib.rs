@@ -12,25 +12,38 @@
 //! adapters' dependencies.
 
 // The pure core: no adapter dependency.
+#[allow(missing_docs)] // not yet documented item by item
 pub mod check;
+#[allow(missing_docs)] // not yet documented item by item
 pub mod fsutil;
 pub mod geometry;
+#[allow(missing_docs)] // not yet documented item by item
 pub mod kinematics;
+#[allow(missing_docs)] // not yet documented item by item
 pub mod maneuver;
+#[allow(missing_docs)] // not yet documented item by item
 pub mod model;
+#[allow(missing_docs)] // not yet documented item by item
 pub mod plan;
+#[allow(missing_docs)] // not yet documented item by item
 pub mod roadmap;
 
 // Adapters, each behind its Cargo feature (all on by default).
 #[cfg(feature = "rig")]
+#[allow(missing_docs)] // not yet documented item by item
 pub mod controller;
 #[cfg(feature = "rig")]
+#[allow(missing_docs)] // not yet documented item by item
 pub mod executor;
 #[cfg(feature = "rig")]
+#[allow(missing_docs)] // not yet documented item by item
 pub mod ipc;
 #[cfg(feature = "rig")]
+#[allow(missing_docs)] // not yet documented item by item
 pub mod realtime;
 #[cfg(feature = "rig")]
+#[allow(missing_docs)] // not yet documented item by item
 pub mod rig;
 #[cfg(feature = "viz")]
+#[allow(missing_docs)] // not yet documented item by item
 pub mod viz;
