@@ -17,15 +17,11 @@ pub mod check;
 #[allow(missing_docs)] // not yet documented item by item
 pub mod fsutil;
 pub mod geometry;
-#[allow(missing_docs)] // not yet documented item by item
 pub mod kinematics;
-#[allow(missing_docs)] // not yet documented item by item
 pub mod maneuver;
 #[allow(missing_docs)] // not yet documented item by item
 pub mod model;
-#[allow(missing_docs)] // not yet documented item by item
 pub mod plan;
-#[allow(missing_docs)] // not yet documented item by item
 pub mod roadmap;
 
 // Adapters, each behind its Cargo feature (all on by default).

@@ -14,17 +14,26 @@ use nalgebra::{Matrix6, Vector3, Vector6};
 /// What fixes the platform: the locked pair, the locked legs' plane angles, and the four lengths.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Closure {
+    /// The locked pair, whose legs keep their plane angles `phi`.
     pub pair: LockedPair,
     /// `phi` of the locked legs, in the order of `pair.locked()`.
     pub phi: [f64; 2],
+    /// The four leg lengths, metres.
     pub lengths: [f64; LEGS],
 }
 
 /// Why the tracker gave up.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
 pub enum FkFailure {
+    /// The residual did not fall below the tolerance.
     #[error("Newton did not converge in {iterations} iterations (residual {residual:.3e})")]
-    NoConvergence { iterations: usize, residual: f64 },
+    NoConvergence {
+        /// Iterations done.
+        iterations: usize,
+        /// The largest closure residual at the end, metres.
+        residual: f64,
+    },
+    /// The closure Jacobian could not be inverted: the pose is at a parallel singularity.
     #[error("the closure Jacobian is singular (a parallel singularity)")]
     Singular,
 }
@@ -34,6 +43,7 @@ pub enum FkFailure {
 pub struct NewtonOptions {
     /// Converged when every residual is below this (metres).
     pub tolerance: f64,
+    /// Iterations before giving up with [`FkFailure::NoConvergence`].
     pub max_iterations: usize,
     /// Largest step per iteration (metres, and radians times the characteristic length), so that Newton
     /// does not leap to another assembly mode.
@@ -49,7 +59,9 @@ impl Default for NewtonOptions {
 /// A converged pose and how many iterations it took.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FkSolution {
+    /// The converged platform pose.
     pub pose: Pose,
+    /// Newton iterations it took.
     pub iterations: usize,
 }
 

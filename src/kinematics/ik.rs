@@ -45,35 +45,58 @@ pub fn leg_states(model: &RobotModel, pose: &Pose) -> [LegState; LEGS] {
 /// A joint limit or collision that a pose violates. Legs are 0-based inside, 1-based when displayed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Violation {
+    /// A leg's length is outside its stroke.
     Stroke {
+        /// The leg, 0-based.
         leg: usize,
+        /// Its length, metres.
         length: f64,
+        /// The stroke's shortest length, metres.
         min: f64,
+        /// The stroke's longest length, metres.
         max: f64,
     },
+    /// A leg's plane angle `phi` (its first revolute joint, the one the brake locks) is outside its range.
     Phi {
+        /// The leg, 0-based.
         leg: usize,
+        /// Its `phi`, radians.
         phi: f64,
+        /// The joint range's lower end, radians.
         min: f64,
+        /// The joint range's upper end, radians.
         max: f64,
     },
+    /// A leg's elevation `theta` in its plane (the second revolute joint) is outside its range.
     Theta {
+        /// The leg, 0-based.
         leg: usize,
+        /// Its `theta`, radians.
         theta: f64,
+        /// The joint range's lower end, radians.
         min: f64,
+        /// The joint range's upper end, radians.
         max: f64,
     },
+    /// A spherical joint is tilted beyond its cone (measured from the platform normal).
     SphereCone {
+        /// The leg, 0-based.
         leg: usize,
+        /// The leg axis's angle from the platform normal, radians.
         angle: f64,
+        /// The cone's half-angle, radians.
         max: f64,
     },
+    /// Two legs' collision cylinders overlap.
     Collision {
+        /// The two legs, 0-based, the lower first.
         legs: (usize, usize),
+        /// The distance between their axes, metres (less than the sum of their radii).
         distance: f64,
     },
     /// The tip sits on the anchor or straight above it: the leg plane is undefined.
     Degenerate {
+        /// The leg, 0-based.
         leg: usize,
     },
 }
@@ -91,6 +114,7 @@ impl Violation {
         }
     }
 
+    /// Whether this is a collision between legs (not a joint limit).
     pub fn is_collision(&self) -> bool {
         matches!(self, Violation::Collision { .. })
     }
@@ -133,18 +157,22 @@ impl fmt::Display for Violation {
 /// Result of the inverse position analysis.
 #[derive(Debug, Clone, PartialEq)]
 pub struct InversePosition {
+    /// Every leg's state at the pose (length, `phi`, `theta`, tip), in leg order.
     pub legs: [LegState; LEGS],
     /// Every violation, in leg order, then collisions.
     pub violations: Vec<Violation>,
 }
 
 impl InversePosition {
+    /// Whether the pose violates nothing: every joint within its range, no collision.
     pub fn within_limits(&self) -> bool {
         self.violations.is_empty()
     }
+    /// The four leg lengths, metres: the actuator setpoints for the pose.
     pub fn lengths(&self) -> [f64; LEGS] {
         self.legs.map(|l| l.length)
     }
+    /// The four legs' plane angles `phi`, radians.
     pub fn phi(&self) -> [f64; LEGS] {
         self.legs.map(|l| l.phi)
     }

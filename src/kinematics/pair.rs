@@ -77,6 +77,7 @@ impl fmt::Display for LockedPair {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("'{text}' is not a locked pair: write two different legs from 1 to 4 as i,j (e.g. 1,2)")]
 pub struct ParsePairError {
+    /// The text as given.
     pub text: String,
 }
 

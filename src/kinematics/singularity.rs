@@ -21,8 +21,11 @@ use nalgebra::{Matrix2, Vector3};
 pub struct Singularity {
     /// The paper's 2×2 matrix `m` of eq. (22), `None` where eq. (21) or (19) is undefined.
     pub m: Option<Matrix2<f64>>,
+    /// `k1 = |m1|/|m2|` (eq. 24): singular as it goes to 0 or to infinity.
     pub k1: Option<f64>,
+    /// `k2 = |m1||m2|/|m1·m2|` (eq. 24): singular as it goes to 1.
     pub k2: Option<f64>,
+    /// The paper's measure `n = k1/(k1 − 1)^4 + (k2 − 1)` (eq. 25): it grows away from singularities.
     pub n: Option<f64>,
     /// True when `u3`, `u2`, `h2` are coplanar (eq. 21 undefined).
     pub rssr_singular: bool,

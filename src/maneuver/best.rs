@@ -39,15 +39,20 @@ pub enum ViaSearch {
 /// All settings of maneuver evaluation.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ManeuverOptions {
+    /// How the via equations are solved: Newton from the start (the paper), or the robust multi-seed solver.
     pub via: ViaMethod,
+    /// How much of the via family is searched for a valid via pose.
     pub search: ViaSearch,
+    /// What a valid maneuver costs, to choose the best of the six.
     pub cost: CostKind,
+    /// How each motion is checked (ValidPath: limits, collisions, singularity margin, tracking).
     pub path: PathOptions,
 }
 
 /// All six candidates and the best.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Maneuver {
+    /// The six candidates, in the order of [`Order::ALL`].
     pub candidates: [Candidate; 6],
     /// Index into `candidates` of the valid candidate with the lowest cost.
     pub best: Option<usize>,

@@ -8,12 +8,16 @@ use crate::model::RobotModel;
 /// A configuration of SPEC §1: a pose with its lengths and phi.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Configuration {
+    /// The platform pose.
     pub pose: Pose,
+    /// The four leg lengths, metres.
     pub lengths: [f64; 4],
+    /// The four legs' plane angles `phi`, radians.
     pub phi: [f64; 4],
 }
 
 impl Configuration {
+    /// The configuration at `pose`: its lengths and phi by inverse kinematics (limits not checked).
     pub fn at(model: &RobotModel, pose: &Pose) -> Self {
         let ik = inverse_position(model, pose);
         Self { pose: *pose, lengths: ik.lengths(), phi: ik.phi() }
@@ -23,6 +27,7 @@ impl Configuration {
 /// A valid maneuver: both motions through `via` pass ValidPath.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Valid {
+    /// The via pose, where the locked pair is switched.
     pub via: Configuration,
     /// The price ([`super::CostKind`]); finite.
     pub cost: f64,
@@ -35,11 +40,14 @@ pub struct Valid {
 /// What a candidate came to.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Outcome {
+    /// Both motions passed ValidPath.
     Valid(Valid),
     /// Rejected with `status` (never [`Status::Valid`]). `via` is the via pose whose path failed first, or,
     /// when no searched via pose was within the limits, the first one found; `None` when none was found.
     Failed {
+        /// Why it was rejected.
         status: Status,
+        /// The via pose that failed (see above).
         via: Option<Configuration>,
     },
 }
@@ -62,6 +70,7 @@ pub struct Searched {
     pub seeds: usize,
     /// Points of the family examined (a point: a via pose up to its height).
     pub points: usize,
+    /// Which heights were searched at each point.
     pub heights: Heights,
     /// Largest arc length followed along the family's curve from the first via pose or its mirror (scaled
     /// metres: rotations count times the platform radius); 0 when the curve was not followed.
@@ -85,12 +94,16 @@ impl Searched {
 /// One candidate maneuver.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Candidate {
+    /// The two pairs locked in turn.
     pub order: Order,
+    /// Valid (with via pose, cost and margin) or failed (with its status).
     pub outcome: Outcome,
+    /// How much of the via family was searched.
     pub search: Searched,
 }
 
 impl Candidate {
+    /// `Valid`, or why the candidate failed.
     pub fn status(&self) -> Status {
         match self.outcome {
             Outcome::Valid(_) => Status::Valid,

@@ -6,7 +6,9 @@ use std::fmt;
 /// One of the six maneuver orders.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct Order {
+    /// The pair locked from the start to the via pose.
     pub first: LockedPair,
+    /// The pair locked from the via pose to the goal.
     pub second: LockedPair,
 }
 

@@ -81,10 +81,15 @@ fn check_pose(
 /// One motion of a maneuver: `pair` locked at `phi`, lengths `from` → `to`, from `start` to `end`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Drive {
+    /// The locked pair.
     pub pair: LockedPair,
+    /// The locked legs' plane angles, radians, in the order of `pair.locked()`.
     pub phi: [f64; 2],
+    /// The lengths at the start, metres.
     pub from: [f64; LEGS],
+    /// The lengths at the end, metres.
     pub to: [f64; LEGS],
+    /// Where the platform starts.
     pub start: Pose,
     /// Where the platform must be at the end.
     pub end: Pose,

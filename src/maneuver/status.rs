@@ -5,6 +5,7 @@ use std::fmt;
 /// Why a candidate maneuver was rejected — the first reason found along the path — or `Valid`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Status {
+    /// Both motions passed every check.
     Valid,
     /// The via pose or the tracking did not converge.
     NoConvergence,
@@ -19,6 +20,7 @@ pub enum Status {
 }
 
 impl Status {
+    /// Every status, `Valid` first.
     pub const ALL: [Status; 6] = [
         Status::Valid,
         Status::NoConvergence,

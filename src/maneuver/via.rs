@@ -39,6 +39,7 @@ pub enum ViaMethod {
 /// The four target angles of the via pose, leg order 1..4.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ViaTarget {
+    /// `phi` the via pose must give each leg, radians.
     pub phi: [f64; LEGS],
 }
 

@@ -21,8 +21,11 @@ pub const FORMAT: &str = "rbrps-plan/1";
 /// A configuration of the plan: the pose, its leg lengths and the legs' `phi`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlanConfiguration {
+    /// The platform pose.
     pub pose: Pose,
+    /// The four leg lengths, metres.
     pub lengths: [f64; 4],
+    /// The four legs' plane angles `phi`, radians.
     pub phi: [f64; 4],
 }
 
@@ -35,7 +38,9 @@ impl From<&Configuration> for PlanConfiguration {
 /// A drive step: the four lengths move linearly, together, to `lengths`; the platform should end at `pose`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Drive {
+    /// The lengths at the end of the drive, metres.
     pub lengths: [f64; 4],
+    /// Where the platform should be at the end.
     pub pose: Pose,
     /// Seconds, at the actuator speed limit (the slowest leg sets it).
     pub duration: Option<f64>,
@@ -46,9 +51,12 @@ pub struct Drive {
 pub enum Step {
     /// Afterwards exactly these legs are locked; the new ones lock before the old ones release.
     Lock {
+        /// The pair locked afterwards (written 1-based in the file).
         lock: LockedPair,
     },
+    /// Drive the four lengths, with the last locked pair holding.
     Drive {
+        /// Where to, and how long.
         drive: Drive,
     },
 }
@@ -60,9 +68,12 @@ pub enum Step {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(try_from = "file::PlanFile", into = "file::PlanFile")]
 pub struct Plan {
+    /// Where the plan starts (every brake locked).
     pub start: PlanConfiguration,
+    /// Where it ends.
     pub goal: PlanConfiguration,
     steps: Vec<Step>,
+    /// The objective's headline value of the route it came from (see [`Summary`] for the whole price).
     pub cost: f64,
     /// Sum of the drive durations (s).
     pub duration: Option<f64>,
@@ -77,8 +88,11 @@ pub struct Plan {
 /// plan file.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LockedDrive<'a> {
+    /// The drive's step, from 1.
     pub step: usize,
+    /// The pair locked while it runs.
     pub pair: LockedPair,
+    /// The drive.
     pub drive: &'a Drive,
 }
 
@@ -87,6 +101,7 @@ pub struct LockedDrive<'a> {
 pub struct Summary {
     /// The objective the plan was chosen by: `paper`, `time`, `switches`, `margin` or `safe` (the default).
     pub objective: String,
+    /// Maneuvers (each: a lock, a drive to the via pose, a lock, a drive).
     pub maneuvers: usize,
     /// Lock steps after the first (the first only releases two brakes of the four locked at the start).
     pub pair_switches: usize,
@@ -130,17 +145,27 @@ impl Summary {
     }
 }
 
-/// Why a plan file cannot be used.
+/// Why a plan (or a plan file) cannot be used.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PlanError {
+    /// Not JSON of a plan's shape.
     #[error("not a plan file: {0}")]
     Corrupt(String),
+    /// Another `format` than [`FORMAT`] (the one found).
     #[error("format '{0}' is not {FORMAT}")]
     Foreign(String),
+    /// A step is malformed, or the robot cannot take it.
     #[error("step {step}: {problem}")]
-    BadStep { step: usize, problem: String },
+    BadStep {
+        /// The step, from 1 as in the file.
+        step: usize,
+        /// What is wrong with it.
+        problem: String,
+    },
+    /// The start is malformed or does not fit the robot.
     #[error("start: {0}")]
     BadStart(String),
+    /// The plan as a whole (its goal, its total time).
     #[error("{0}")]
     BadPlan(String),
 }
@@ -246,6 +271,7 @@ impl Plan {
         })
     }
 
+    /// The plan file's JSON (SPEC §4), pretty-printed.
     pub fn to_json(&self) -> String {
         serde_json::to_string_pretty(self).expect("plain data serialises")
     }

@@ -15,6 +15,7 @@ pub struct PlaybackError {
     pub step: usize,
     /// How far along the drive (0–1).
     pub fraction: f64,
+    /// Why the tracker gave up.
     pub reason: String,
 }
 
@@ -30,7 +31,9 @@ pub struct Sample {
     pub time: f64,
     /// The plan step being executed (1-based; 0 = the start, before any step).
     pub step: usize,
+    /// The platform pose.
     pub pose: Pose,
+    /// The four leg lengths, metres.
     pub lengths: [f64; LEGS],
     /// Absolute `phi` of every leg (the locked legs' stay fixed).
     pub phi: [f64; LEGS],
@@ -49,6 +52,7 @@ pub struct StepEvent {
     pub step: usize,
     /// When the step starts and ends (s); equal for a lock step.
     pub start: f64,
+    /// See `start`.
     pub end: f64,
     /// What happened, as one line: `lock 3,4 then release 1,2`, `drive to the via pose …`.
     pub text: String,
@@ -61,6 +65,7 @@ pub struct StepEvent {
 pub struct Playback {
     /// The start state (time 0, step 0), then every drive's samples.
     pub samples: Vec<Sample>,
+    /// Every step as it was played back, in order.
     pub events: Vec<StepEvent>,
     /// The via poses (where the locked pair is switched mid-maneuver), with the step that reached them.
     pub via: Vec<(usize, Pose)>,

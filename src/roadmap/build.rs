@@ -19,13 +19,19 @@ use rayon::prelude::*;
 /// Everything that decides a roadmap.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BuildOptions {
+    /// Random configurations drawn in the box (the paper: 100).
     pub samples: usize,
+    /// Seed of the random draws: the same seed gives the same roadmap.
     pub seed: u64,
+    /// Where the samples are drawn.
     pub region: SamplingBox,
+    /// Which pairs of nodes are tried.
     pub neighbours: Neighbours,
     /// Samples with a smaller worst margin over the six pairs are redrawn.
     pub min_margin: f64,
+    /// Whether a failed connection is retried through one intermediate configuration (Algorithm 2).
     pub intermediates: bool,
+    /// How each maneuver is found and checked.
     pub maneuver: ManeuverOptions,
 }
 
@@ -50,7 +56,11 @@ pub enum BuildError {
     #[error(
         "no admissible sample in {tries} draws: the sampling box is outside the workspace or too singular"
     )]
-    NoAdmissibleSample { tries: usize },
+    /// Every draw was out of range, in collision or too close to a singularity.
+    NoAdmissibleSample {
+        /// Draws made.
+        tries: usize,
+    },
 }
 
 /// What one neighbour pair produced.

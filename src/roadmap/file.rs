@@ -16,19 +16,35 @@ const OUTDATED: [&str; 1] = ["rbrps-roadmap/1"];
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum RoadmapFileError {
     #[error("not an rbrps roadmap file (or truncated/corrupt): {0}")]
+    /// Not JSON of the roadmap's shape (or truncated).
     Corrupt(String),
     #[error("format '{found}' is not {FORMAT}")]
-    Foreign { found: String },
+    /// Another program's file, or a format this rbrps does not know.
+    Foreign {
+        /// The file's `format`.
+        found: String,
+    },
     #[error(
         "it is an older roadmap ({found}) without the per-maneuver times and margins that planning needs \
          ({FORMAT}): rebuild it"
     )]
-    Outdated { found: String },
+    /// An older rbrps roadmap format.
+    Outdated {
+        /// The file's `format`.
+        found: String,
+    },
     #[error(
         "it was built for another robot (model hash {file}…, this robot {current}…): build one for this robot"
     )]
-    OtherModel { file: String, current: String },
+    /// Built for a robot with another model hash.
+    OtherModel {
+        /// The file's model hash (its start).
+        file: String,
+        /// This robot's model hash (its start).
+        current: String,
+    },
     #[error("inconsistent content: {0}")]
+    /// Parses, but does not hold together (an edge to a missing node, counts that disagree).
     Inconsistent(String),
 }
 

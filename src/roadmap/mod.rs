@@ -28,13 +28,18 @@ use crate::maneuver::Order;
 /// Where a node came from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum NodeKind {
+    /// A random configuration drawn in the sampling box.
     Sample,
+    /// A configuration added between two samples whose direct connection failed.
     Intermediate,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
+/// A roadmap node: a configuration of the platform, given by its pose.
 pub struct Node {
+    /// The platform pose.
     pub pose: Pose,
+    /// Where it came from.
     pub kind: NodeKind,
 }
 
@@ -42,9 +47,13 @@ pub struct Node {
 /// between two nodes keeps every valid order as an edge, so the objective is chosen at query time.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Edge {
+    /// The node it starts at (index into `nodes`).
     pub a: usize,
+    /// The node it ends at.
     pub b: usize,
+    /// The two pairs locked in turn, driving from `a` to `b`.
     pub order: Order,
+    /// The via pose.
     pub via: Pose,
     /// The maneuver's cost as built (`ManeuverOptions::cost`: the paper's `1/n` by default).
     pub cost: f64,
@@ -65,17 +74,29 @@ impl Edge {
 /// counts under exactly one reason, so the reasons add up to `maneuvers_discarded`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub struct Stats {
+    /// Samples drawn (Table II: "Number of random configurations").
     pub random_configurations: usize,
+    /// Intermediate configurations added.
     pub intermediate_configurations: usize,
+    /// Connections evaluated, direct and through intermediates.
     pub evaluated_connections: usize,
+    /// Pairs of samples tried directly (with `Neighbours::All` every pair: `n(n − 1)/2`).
     pub possible_direct_connections: usize,
+    /// Direct connections with no valid maneuver.
     pub failed_direct_connections: usize,
+    /// Of those, the ones that still failed through one intermediate configuration.
     pub failed_after_intermediate: usize,
+    /// Connections with at least one valid maneuver.
     pub established_connections: usize,
+    /// Candidate maneuvers checked (six per evaluated connection).
     pub maneuvers_evaluated: usize,
+    /// Candidates rejected, for any reason.
     pub maneuvers_discarded: usize,
+    /// Rejected for leaving a joint range or the stroke.
     pub discarded_joint_limits: usize,
+    /// Rejected because the via pose or the tracking did not converge.
     pub discarded_no_convergence: usize,
+    /// Rejected for a collision between legs.
     pub discarded_collision: usize,
     /// Branch jumps and singular paths.
     pub discarded_other: usize,
@@ -88,10 +109,13 @@ pub struct Stats {
 pub struct Roadmap {
     /// [`RobotModel::hash`](crate::model::RobotModel::hash) of the robot it was built for.
     pub model_hash: String,
+    /// What it was built with.
     pub options: BuildOptions,
+    /// The nodes: the samples, then the intermediates.
     pub nodes: Vec<Node>,
     /// Every valid maneuver of every established connection (up to six per connection, sorted by
     /// connection and order); `stats.established_connections` counts the connections.
     pub edges: Vec<Edge>,
+    /// Its Table II.
     pub stats: Stats,
 }

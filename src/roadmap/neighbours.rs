@@ -11,8 +11,11 @@ use kiddo::{KdTree, SquaredEuclidean};
 /// How neighbours are chosen.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Neighbours {
+    /// Every other node.
     All,
+    /// The nodes within this distance (scaled metres: rotations times the characteristic length).
     Radius(f64),
+    /// This many nearest nodes.
     Nearest(usize),
 }
 

@@ -37,6 +37,7 @@ pub enum Objective {
 }
 
 impl Objective {
+    /// Every objective, in the order of the docs.
     pub const ALL: [Objective; 5] =
         [Objective::Paper, Objective::Time, Objective::Switches, Objective::Margin, Objective::Safe];
 
@@ -51,6 +52,7 @@ impl Objective {
         }
     }
 
+    /// The objective of a command-line name (`paper`, `time`, `switches`, `margin`, `safe`).
     pub fn from_name(name: &str) -> Option<Self> {
         Self::ALL.into_iter().find(|o| o.name() == name)
     }
@@ -68,8 +70,11 @@ impl fmt::Display for Objective {
 /// only releases.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SwitchTiming {
+    /// Standing still before a lock (the actuators at rest), seconds.
     pub settle: f64,
+    /// Waiting for a brake to engage, seconds.
     pub engage: f64,
+    /// Waiting for a brake to release, seconds.
     pub release: f64,
 }
 
@@ -95,6 +100,7 @@ impl SwitchTiming {
 /// What one maneuver adds to a route.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LegCost {
+    /// The two pairs, in the direction driven.
     pub order: Order,
     /// The maneuver's cost as the roadmap was built (`1/n` by default).
     pub cost: f64,
@@ -109,11 +115,17 @@ pub struct LegCost {
 pub struct Tally {
     /// The pair locked now (`None`: every brake, before the first lock step).
     pub locked: Option<LockedPair>,
+    /// Lock steps so far (the first included).
     pub lock_steps: usize,
+    /// Maneuvers so far.
     pub maneuvers: usize,
+    /// Seconds of driving at the actuator speed limits.
     pub drive_time: f64,
+    /// Seconds of lock steps at the switch timing.
     pub switch_time: f64,
+    /// Sum of the maneuvers' roadmap costs (the paper's `1/n` by default).
     pub cost: f64,
+    /// Smallest `inv_cond` along every motion so far (infinite before the first).
     pub min_margin: f64,
 }
 
@@ -154,6 +166,7 @@ impl Tally {
         self.lock_steps.saturating_sub(1)
     }
 
+    /// Seconds in all: driving plus lock steps.
     pub fn duration(&self) -> f64 {
         self.drive_time + self.switch_time
     }
@@ -169,6 +182,7 @@ impl Tally {
 pub struct Key(pub [f64; 3]);
 
 impl Key {
+    /// Lexicographic comparison, first element first (`total_cmp`, so NaN sorts last).
     pub fn compare(&self, other: &Self) -> Ordering {
         (0..3).map(|k| self.0[k].total_cmp(&other.0[k])).find(|o| o.is_ne()).unwrap_or(Ordering::Equal)
     }

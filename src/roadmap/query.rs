@@ -18,12 +18,15 @@ use rayon::prelude::*;
 pub struct QueryOptions {
     /// How many roadmap nodes the start and the goal are each tried against.
     pub neighbours: usize,
+    /// How each maneuver is found and checked.
     pub maneuver: ManeuverOptions,
+    /// What the route is chosen by.
     pub objective: Objective,
     /// The margin floor of [`Objective::Safe`].
     pub min_margin: f64,
     /// How long a lock step takes on the rig that will run the plan.
     pub timing: SwitchTiming,
+    /// The shortcut pass after the graph search (its time budget).
     pub simplify: SimplifyOptions,
 }
 
@@ -43,9 +46,13 @@ impl Default for QueryOptions {
 /// One maneuver of a route, in the direction it is driven.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RouteLeg {
+    /// Where the maneuver starts.
     pub from: Pose,
+    /// The two pairs locked in turn.
     pub order: Order,
+    /// The via pose, where the locked pair is switched.
     pub via: Pose,
+    /// Where the maneuver ends.
     pub to: Pose,
     /// The maneuver's cost as built (`1/n` by default).
     pub cost: f64,
@@ -102,10 +109,12 @@ impl RouteLeg {
 /// A route from the start to the goal.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Route {
+    /// The maneuvers, in the order driven.
     pub legs: Vec<RouteLeg>,
     /// The objective's headline value ([`headline`]: the paper's sum for `paper`, pair switches for
     /// `switches`, the duration otherwise).
     pub cost: f64,
+    /// The objective the route was chosen by.
     pub objective: Objective,
     /// The margin floor the route was held to (`Safe`: `min_margin`, or the best achievable margin where no
     /// route keeps it; `Margin`: the best achievable margin).
@@ -114,6 +123,7 @@ pub struct Route {
     pub floor_met: bool,
     /// The lock-step timing the route was priced with.
     pub timing: SwitchTiming,
+    /// What the shortcut pass did.
     pub simplification: SimplifyReport,
 }
 
@@ -132,14 +142,32 @@ impl Route {
 /// Why a query found no route.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum QueryError {
+    /// The start or the goal violates a joint limit or collides.
     #[error("the {which} pose is out of reach: {reason}")]
-    OutOfReach { which: &'static str, reason: String },
+    OutOfReach {
+        /// `start` or `goal`.
+        which: &'static str,
+        /// The first violation.
+        reason: String,
+    },
+    /// Neither a direct maneuver nor a chain through the roadmap joins them.
     #[error(
         "no path: the start connects to {start_links} and the goal to {goal_links} of their {tried} nearest \
          roadmap nodes (roadmap of {nodes} nodes, {edges} maneuvers), no direct maneuver joins them, and no \
          chain of maneuvers does"
     )]
-    NoPath { start_links: usize, goal_links: usize, tried: usize, nodes: usize, edges: usize },
+    NoPath {
+        /// Roadmap nodes the start has a valid maneuver to.
+        start_links: usize,
+        /// Roadmap nodes the goal has a valid maneuver to.
+        goal_links: usize,
+        /// Nearest nodes tried for each.
+        tried: usize,
+        /// Nodes in the roadmap.
+        nodes: usize,
+        /// Edges (valid maneuvers) in the roadmap.
+        edges: usize,
+    },
 }
 
 fn check(model: &RobotModel, pose: &Pose, which: &'static str) -> Result<Configuration, QueryError> {

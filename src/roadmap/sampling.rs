@@ -12,11 +12,14 @@ use rand::{RngExt, rngs::StdRng};
 /// a ±0.005 m band around the home height.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SamplingBox {
+    /// The box's centre: x, y, z (metres), roll, pitch, yaw (radians).
     pub centre: [f64; 6],
+    /// Half its width along each of the six coordinates, same units.
     pub half_width: [f64; 6],
 }
 
 impl SamplingBox {
+    /// The paper's half-widths (see above): ±0.04 m in x, y, ±0.005 m in z, ±0.05 rad in each angle.
     pub const PAPER_HALF_WIDTH: [f64; 6] = [0.04, 0.04, 0.005, 0.05, 0.05, 0.05];
 
     /// The paper's box around the model's home pose.

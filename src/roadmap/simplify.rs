@@ -40,6 +40,7 @@ pub struct SimplifyReport {
     pub replaced: usize,
     /// Maneuvers before and after.
     pub maneuvers_before: usize,
+    /// Maneuvers after the shortcut pass.
     pub maneuvers_after: usize,
     /// True when the budget ran out before no shortcut improved the route.
     pub budget_spent: bool,

@@ -58,6 +58,7 @@ pub const MAX_MODES: usize = 32;
 /// One assembly mode.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AssemblyMode {
+    /// The platform pose of this mode.
     pub pose: Pose,
     /// Largest closure residual after polishing (metres).
     pub residual: f64,
