@@ -124,7 +124,8 @@ fn every_plan_replays_to_the_goal_within_limits() {
         common::replay::replay_plan_json(model(), &text);
         // The file reads back as written: the same keys and numbers (angles to the last bits, since a plan
         // holds its poses as rotations).
-        let back: serde_json::Value = serde_json::from_str(&Plan::from_json(&text).unwrap().to_json()).unwrap();
+        let back: serde_json::Value =
+            serde_json::from_str(&Plan::from_json(&text).unwrap().to_json()).unwrap();
         assert_same_numbers(&back, &serde_json::from_str(&text).unwrap(), "plan");
         assert_eq!(Plan::from_json(&text).unwrap().steps().len(), plan.steps().len());
         planned += 1;
