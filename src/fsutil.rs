@@ -10,9 +10,13 @@ use std::path::Path;
 /// keep a hostile one (`/dev/zero`, a 10 GB file) from exhausting memory.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FileKind {
+    /// The robot's URDF (XML) with its `rbrps` extension; at most 4 MiB.
     Urdf,
+    /// A plan (JSON) as `rbrps plan` writes it and `rbrps execute` reads it; at most 16 MiB.
     Plan,
+    /// A roadmap (JSON) as `rbrps roadmap build` writes it; at most 256 MiB.
     Roadmap,
+    /// A rig file (TOML: the Maestro's serial port, channels and calibration); at most 1 MiB.
     Rig,
 }
 
@@ -44,14 +48,30 @@ impl FileKind {
 /// Why a file could not be read.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum ReadError {
+    /// The file could not be inspected, opened or read (it does not exist, no permission, ...): the OS
+    /// error's message.
     #[error("{0}")]
     Io(String),
+    /// The path exists but is not a regular file.
     #[error("it is {what}, not a file")]
-    NotAFile { what: &'static str },
+    NotAFile {
+        /// What it is instead, for the message ("a directory", "a named pipe", ...).
+        what: &'static str,
+    },
+    /// The file holds more than [`FileKind::max_bytes`] for its kind.
     #[error("it is larger than {limit_mib} MiB, more than any {kind} can be")]
-    TooLarge { kind: &'static str, limit_mib: u64 },
+    TooLarge {
+        /// The kind's name in messages ([`FileKind::name`]).
+        kind: &'static str,
+        /// The kind's cap, MiB.
+        limit_mib: u64,
+    },
+    /// The file is not valid UTF-8.
     #[error("it is not UTF-8 text (byte {offset})")]
-    NotUtf8 { offset: usize },
+    NotUtf8 {
+        /// The byte offset of the first invalid byte (the length of the valid prefix).
+        offset: usize,
+    },
 }
 
 /// What a path that is not a regular file is (for messages).

@@ -14,7 +14,6 @@
 // The pure core: no adapter dependency.
 #[allow(missing_docs)] // not yet documented item by item
 pub mod check;
-#[allow(missing_docs)] // not yet documented item by item
 pub mod fsutil;
 pub mod geometry;
 pub mod kinematics;
