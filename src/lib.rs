@@ -34,7 +34,6 @@ pub mod executor;
 #[allow(missing_docs)] // not yet documented item by item
 pub mod ipc;
 #[cfg(feature = "rig")]
-#[allow(missing_docs)] // not yet documented item by item
 pub mod realtime;
 #[cfg(feature = "rig")]
 #[allow(missing_docs)] // not yet documented item by item

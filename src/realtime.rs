@@ -15,20 +15,39 @@ pub const PRIORITIES: std::ops::RangeInclusive<i32> = 1..=99;
 /// Why real-time scheduling could not be had.
 #[derive(Debug, Error, PartialEq, Eq)]
 pub enum RealtimeError {
+    /// The priority asked for is outside [`PRIORITIES`]; nothing was changed.
     #[error("real-time priority {priority} is outside 1..99")]
-    Range { priority: i32 },
+    Range {
+        /// The priority asked for.
+        priority: i32,
+    },
+    /// `sched_setscheduler` refused `SCHED_FIFO` (usually no permission); nothing was changed.
     #[error(
         "cannot switch to SCHED_FIFO priority {priority}: {message} (run as root, grant CAP_SYS_NICE, or raise \
          the user's rtprio limit in /etc/security/limits.conf)"
     )]
-    Scheduler { priority: i32, message: String },
+    Scheduler {
+        /// The priority asked for.
+        priority: i32,
+        /// The OS error's message.
+        message: String,
+    },
+    /// `mlockall` failed (usually no permission or too low a memlock limit); the process is already under
+    /// `SCHED_FIFO` then.
     #[error(
         "cannot lock the controller's memory: {message} (run as root, grant CAP_IPC_LOCK, or raise the user's \
          memlock limit)"
     )]
-    LockMemory { message: String },
+    LockMemory {
+        /// The OS error's message.
+        message: String,
+    },
+    /// [`PM_QOS_PATH`] could not be opened for writing or written to.
     #[error("cannot hold a zero wake-up latency on {PM_QOS_PATH}: {message} (it needs root or write access)")]
-    CpuLatency { message: String },
+    CpuLatency {
+        /// The OS error's message.
+        message: String,
+    },
 }
 
 /// The kernel's CPU wake-up latency request (PM QoS): the request holds while the file stays open.
