@@ -23,7 +23,9 @@ pub const MID_STROKE_TOLERANCE: f64 = 0.25;
 pub struct CheckOptions {
     /// Random poses drawn from `region`.
     pub samples: usize,
+    /// Seed of the random generator that draws the samples (the default roadmap's).
     pub seed: u64,
+    /// The box of poses the samples are drawn from (the default roadmap's).
     pub region: SamplingBox,
     /// A sample with a smaller worst margin over the six pairs is not a roadmap node (as in the roadmap).
     pub min_margin: f64,
@@ -50,6 +52,7 @@ impl CheckOptions {
 pub struct LegReport {
     /// Leg length at home (m).
     pub length: f64,
+    /// The leg's length range `[min, max]` (m), as in the model.
     pub stroke: [f64; 2],
     /// Where the home length sits in the stroke: 0 fully retracted, 1 fully extended.
     pub stroke_fraction: f64,
@@ -60,9 +63,11 @@ pub struct LegReport {
 /// One locked pair at home.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PairReport {
+    /// The two legs whose brakes hold.
     pub pair: LockedPair,
     /// The planner's singularity margin (inverse condition number of the line matrix).
     pub inv_cond: f64,
+    /// Determinant of the line matrix at home (m³); zero at a singularity.
     pub line_det: f64,
     /// Real assembly modes for the home lengths with this pair locked (home is one of them).
     pub assembly_modes: usize,
@@ -73,6 +78,7 @@ pub struct PairReport {
 /// The random samples of the sampling box, by the first reason that keeps each from being a roadmap node.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SampleReport {
+    /// How many samples were drawn ([`CheckOptions::samples`]); the four counts below add up to it.
     pub drawn: usize,
     /// In range, collision-free and at least `min_margin` from every pair's singularities.
     pub admissible: usize,
@@ -95,11 +101,28 @@ impl SampleReport {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Warning {
     /// Home is closer to a singularity of `pair` than the planner accepts.
-    NearSingularHome { pair: LockedPair, inv_cond: f64, threshold: f64 },
+    NearSingularHome {
+        /// The locked pair.
+        pair: LockedPair,
+        /// Its singularity margin at home ([`PairReport::inv_cond`]).
+        inv_cond: f64,
+        /// The planner's threshold it falls below ([`CheckOptions::singular_threshold`]).
+        threshold: f64,
+    },
     /// Home is outside the middle half of leg `leg`'s stroke (0-based).
-    HomeOffMidStroke { leg: usize, length: f64, stroke: [f64; 2] },
+    HomeOffMidStroke {
+        /// The leg, 0-based (the message names it 1-based).
+        leg: usize,
+        /// Its length at home (m).
+        length: f64,
+        /// Its length range `[min, max]` (m).
+        stroke: [f64; 2],
+    },
     /// No sample of the box could be a roadmap node.
-    NoAdmissibleSample { drawn: usize },
+    NoAdmissibleSample {
+        /// How many samples were drawn.
+        drawn: usize,
+    },
 }
 
 impl Warning {
@@ -143,17 +166,24 @@ impl fmt::Display for Warning {
 /// Everything `rbrps check` reports.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CheckReport {
+    /// The model's home pose, where the loop, the legs and the pairs are checked.
     pub home: Pose,
     /// The joint-range and collision violations at home (empty: the loop closes).
     pub home_violations: Vec<Violation>,
+    /// Each leg, in leg order.
     pub legs: [LegReport; LEGS],
+    /// Each locked pair, in the order of [`LockedPair::ALL`].
     pub pairs: [PairReport; 6],
+    /// The samples of the sampling box, by reason.
     pub samples: SampleReport,
+    /// What is likely to go wrong when planning with this model (empty: nothing found).
     pub warnings: Vec<Warning>,
+    /// What was checked against.
     pub options: CheckOptions,
 }
 
 impl CheckReport {
+    /// True when home is within every joint range and collision-free (no [`CheckReport::home_violations`]).
     pub fn loop_closes(&self) -> bool {
         self.home_violations.is_empty()
     }

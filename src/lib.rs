@@ -12,7 +12,6 @@
 //! adapters' dependencies.
 
 // The pure core: no adapter dependency.
-#[allow(missing_docs)] // not yet documented item by item
 pub mod check;
 pub mod fsutil;
 pub mod geometry;
