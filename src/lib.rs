@@ -17,7 +17,6 @@ pub mod fsutil;
 pub mod geometry;
 pub mod kinematics;
 pub mod maneuver;
-#[allow(missing_docs)] // not yet documented item by item
 pub mod model;
 pub mod plan;
 pub mod roadmap;

@@ -35,15 +35,25 @@ pub const LEGS: usize = 4;
 /// `d = length_offset + q_slide`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LegJoints {
+    /// Name of the brake joint (`legN_lock`, revolute about the base normal): its position gives `phi`.
     pub lock: String,
+    /// Name of the swing joint (`legN_swing`, revolute): its position gives `theta`.
     pub swing: String,
+    /// Name of the actuator joint (`legN_slide`, prismatic): its position gives the length `d`.
     pub slide: String,
+    /// Name of the link at the spherical-joint centre `P_i`, the end of the leg's chain.
     pub tip_link: String,
+    /// Name of the platform link at `b_i`, where the tip closes on the platform.
     pub anchor_link: String,
+    /// `phi` at `q_lock = 0`, radians (the brake joint's origin yaw).
     pub phi_offset: f64,
+    /// `+1` or `-1`: the sign of the brake joint's axis along the base normal.
     pub phi_sign: f64,
+    /// `theta` at `q_swing = 0`, radians (minus the swing joint's origin pitch).
     pub theta_offset: f64,
+    /// `+1` or `-1`: minus the sign of the swing joint's axis along `y`.
     pub theta_sign: f64,
+    /// The leg length at `q_slide = 0`, metres (the actuator joint's origin `x`).
     pub length_offset: f64,
 }
 
@@ -99,7 +109,9 @@ impl Leg {
 /// the directory only says where to find the mesh files, so the built-in robot equals its file's.
 #[derive(Clone)]
 pub struct UrdfSource {
+    /// The URDF's full text.
     pub text: Arc<str>,
+    /// The directory of the URDF file, if it came from one.
     pub dir: Option<PathBuf>,
 }
 
@@ -120,6 +132,8 @@ impl std::fmt::Debug for UrdfSource {
 pub struct RobotModel {
     /// The URDF robot name.
     pub name: String,
+    /// The legs in the order the `<rbrps>` element lists them; index `k` is leg `k + 1` wherever legs are
+    /// numbered from 1.
     pub legs: [Leg; LEGS],
     /// Home pose: every leg near mid-stroke.
     pub home: Pose,
@@ -129,6 +143,7 @@ pub struct RobotModel {
     pub platform_radius: f64,
     /// Name of the platform link and of the joint that places it at home (for recordings).
     pub platform_link: String,
+    /// Name of the base link, the URDF's root (for recordings).
     pub base_link: String,
     /// The floating joint that places the platform on the base (its origin is `home`).
     pub platform_joint: String,

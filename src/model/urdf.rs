@@ -18,20 +18,30 @@ const EPS: f64 = 1e-9;
 /// What the `<rbrps>` element says about one leg.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LegExtension {
+    /// The leg's name in messages (`leg1` …).
     pub name: String,
+    /// Name of its brake joint (revolute, child of the base link).
     pub lock: String,
+    /// Name of its swing joint (revolute, child of the brake joint's link).
     pub swing: String,
+    /// Name of its actuator joint (prismatic, along the leg).
     pub slide: String,
+    /// Name of the link at its spherical-joint centre, the actuator's child.
     pub tip: String,
+    /// Name of the platform link where the tip closes the loop.
     pub anchor: String,
+    /// Largest angle between the leg and the platform normal at the spherical joint, radians, in (0, π).
     pub sphere_cone: f64,
 }
 
 /// The `<rbrps>` element: the closed-loop information URDF cannot hold.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Extension {
+    /// Name of the platform link.
     pub platform: String,
+    /// Name of the floating joint from the base to the platform whose origin is the home pose.
     pub home: String,
+    /// The four `<leg>` children, in file order.
     pub legs: Vec<LegExtension>,
 }
 
