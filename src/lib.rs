@@ -37,5 +37,4 @@ pub mod realtime;
 #[allow(missing_docs)] // not yet documented item by item
 pub mod rig;
 #[cfg(feature = "viz")]
-#[allow(missing_docs)] // not yet documented item by item
 pub mod viz;

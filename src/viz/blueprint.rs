@@ -201,6 +201,7 @@ fn heatmap_grid(pairs: &[LockedPair]) -> Grid {
 
 /// A blueprint with the initial camera of some of its 3-D views (the Rust builder has no setter for it).
 pub struct Layout {
+    /// The views and their arrangement.
     pub blueprint: Blueprint,
     eyes: Vec<(String, EyeControls3D)>,
 }

@@ -16,10 +16,15 @@ use rerun::{DepthImage, Image, Points2D, RecordingStream, TextDocument};
 /// and orientation `rpy`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GridSpec {
+    /// The grid's centre `[x, y]`, metres, world frame.
     pub centre: [f64; 2],
+    /// Half the grid's side, metres.
     pub half_width: f64,
+    /// The platform height of every cell, metres.
     pub z: f64,
+    /// The platform orientation of every cell `[roll, pitch, yaw]`, radians.
     pub rpy: [f64; 3],
+    /// Cells per side: the grid has `resolution²` cells.
     pub resolution: usize,
 }
 
@@ -36,7 +41,9 @@ impl GridSpec {
 /// The margin of one locked pair over the grid, row-major; `None` where the pose is out of reach.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SingularityMap {
+    /// The pair whose brakes hold.
     pub pair: LockedPair,
+    /// The singularity margin (`inv_cond`, 0–1) of each cell, `resolution²` of them, row 0 first.
     pub values: Vec<Option<f64>>,
 }
 

@@ -76,14 +76,27 @@ pub const STEP: &str = "step";
 /// Why a recording could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum VizError {
+    /// The plan could not be played back (the platform could not be tracked along a drive).
     #[error(transparent)]
     Playback(#[from] crate::plan::playback::PlaybackError),
+    /// The model's URDF text could not be parsed for drawing, or lacks a joint the model names.
     #[error("the URDF: {0}")]
     Urdf(String),
+    /// A `<mesh>` file of the URDF's visuals could not be read (not found, a URL other than `file://`, a relative
+    /// path with no URDF file to resolve it against).
     #[error("the mesh '{file}' of link '{link}': {reason}")]
-    Mesh { link: String, file: String, reason: String },
+    Mesh {
+        /// The link whose `<visual>` names the mesh.
+        link: String,
+        /// The mesh's `filename` as written in the URDF.
+        file: String,
+        /// Why it could not be read.
+        reason: String,
+    },
+    /// A Rerun recording stream failed (opening it, logging to it).
     #[error("rerun: {0}")]
     Rerun(#[from] rerun::RecordingStreamError),
+    /// Rerun could not serialise data to be logged.
     #[error("rerun serialisation: {0}")]
     Serialization(#[from] rerun::SerializationError),
 }
