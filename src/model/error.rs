@@ -16,8 +16,8 @@ pub enum ModelErrorKind {
     /// The file could not be read ([`crate::fsutil::read_text`]'s refusal or the OS error, as a message).
     #[error("cannot read the file: {0}")]
     Io(String),
-    /// The text is not a URDF: malformed XML, nested too deep, too many elements, a document type declaration, a root element
-    /// other than `<robot>`, not exactly one root link, or what urdf-rs refuses.
+    /// The text is not a URDF: malformed XML, nested too deep, too many elements, a document type
+    /// declaration, a root element other than `<robot>`, not exactly one root link, or what urdf-rs refuses.
     #[error("not a valid URDF: {0}")]
     Urdf(String),
     /// A link that the `<rbrps>` element names is not in the URDF.

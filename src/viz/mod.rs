@@ -82,8 +82,8 @@ pub enum VizError {
     /// The model's URDF text could not be parsed for drawing, or lacks a joint the model names.
     #[error("the URDF: {0}")]
     Urdf(String),
-    /// A `<mesh>` file of the URDF's visuals could not be read (not found, a URL other than `file://`, a relative
-    /// path with no URDF file to resolve it against).
+    /// A `<mesh>` file of the URDF's visuals could not be read (not found, a URL other than `file://`, a
+    /// relative path with no URDF file to resolve it against).
     #[error("the mesh '{file}' of link '{link}': {reason}")]
     Mesh {
         /// The link whose `<visual>` names the mesh.
