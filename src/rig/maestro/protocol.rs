@@ -14,13 +14,21 @@ use thiserror::Error;
 
 /// Command bytes (compact protocol; [`Protocol::Pololu`] sends them with the MSB cleared).
 pub mod cmd {
+    /// Set Target: channel, target (two data bytes).
     pub const SET_TARGET: u8 = 0x84;
+    /// Set Multiple Targets: count, first channel, then two data bytes per target.
     pub const SET_MULTIPLE_TARGETS: u8 = 0x9F;
+    /// Set Speed: channel, speed (two data bytes).
     pub const SET_SPEED: u8 = 0x87;
+    /// Set Acceleration: channel, acceleration (two data bytes).
     pub const SET_ACCELERATION: u8 = 0x89;
+    /// Get Position: channel; the card answers two bytes.
     pub const GET_POSITION: u8 = 0x90;
+    /// Get Moving State: no data; the card answers one byte.
     pub const GET_MOVING_STATE: u8 = 0x93;
+    /// Get Errors: no data; the card answers two bytes.
     pub const GET_ERRORS: u8 = 0xA1;
+    /// Go Home: no data, no answer.
     pub const GO_HOME: u8 = 0xA2;
     /// Start of a Pololu-protocol packet (also the baud-rate indication byte on the TTL port).
     pub const POLOLU_START: u8 = 0xAA;
@@ -40,22 +48,58 @@ pub const OUTPUT_HIGH_THRESHOLD: u16 = 6000;
 /// A value that cannot be put on the wire, or a reply that makes no sense.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum ProtocolError {
+    /// A pulse, target, speed or acceleration above [`MAX_U14`], which two data bytes cannot carry.
     #[error("{what} = {value} does not fit the 14 bits of two data bytes (at most {MAX_U14})")]
-    TooLarge { what: &'static str, value: u32 },
+    TooLarge {
+        /// Which value (`target`, `speed`, `acceleration`, `pulse (quarter-µs)`).
+        what: &'static str,
+        /// The value, in its wire unit.
+        value: u32,
+    },
+    /// A pulse in microseconds is NaN, negative or longer than [`MAX_U14`] quarter-microseconds.
     #[error("pulse of {micros} µs is not a number the card can take (0 to {} µs)", MAX_U14 as f64 / 4.0)]
-    BadMicros { micros: f64 },
+    BadMicros {
+        /// The pulse asked for, µs.
+        micros: f64,
+    },
+    /// A command names a channel at or above [`MAX_CHANNELS`] (for Set Multiple Targets: the block's last
+    /// channel).
     #[error("channel {channel} does not exist (a Maestro has at most {MAX_CHANNELS} channels)")]
-    BadChannel { channel: u32 },
+    BadChannel {
+        /// The channel, 0-based.
+        channel: u32,
+    },
+    /// A Set Multiple Targets with an empty list of targets.
     #[error("Set Multiple Targets needs at least one target")]
     NoTargets,
+    /// A Pololu-protocol device number above [`MAX_DEVICE_NUMBER`].
     #[error("device number {device} does not fit a data byte (at most {MAX_DEVICE_NUMBER})")]
-    BadDevice { device: u8 },
+    BadDevice {
+        /// The device number.
+        device: u8,
+    },
+    /// A reply of another length than the command's.
     #[error("reply of {found} bytes to {command}, expected {expected}")]
-    ReplyLength { command: &'static str, expected: usize, found: usize },
+    ReplyLength {
+        /// The command's name ([`Command::name`]).
+        command: &'static str,
+        /// Bytes its reply has ([`Command::reply_len`]).
+        expected: usize,
+        /// Bytes the reply had.
+        found: usize,
+    },
+    /// A Get Moving State reply other than 0 or 1.
     #[error("moving-state reply byte {byte:#04x}, expected 0x00 or 0x01")]
-    BadMovingState { byte: u8 },
+    BadMovingState {
+        /// The byte received.
+        byte: u8,
+    },
+    /// A Get Position reply of a servo or output channel above [`MAX_U14`] quarter-microseconds.
     #[error("position reply {value} is beyond the 14-bit range of a pulse")]
-    BadPosition { value: u16 },
+    BadPosition {
+        /// The 16-bit value received (low byte first).
+        value: u16,
+    },
 }
 
 /// A servo pulse width (or output level) in quarter-microseconds, the card's unit; 0 means "no pulses".
@@ -81,10 +125,12 @@ impl Pulse {
         Ok(Pulse(quarters as u16))
     }
 
+    /// The pulse in quarter-microseconds, the unit on the wire.
     pub fn quarter_micros(self) -> u16 {
         self.0
     }
 
+    /// The pulse in microseconds.
     pub fn micros(self) -> f64 {
         f64::from(self.0) / 4.0
     }
@@ -133,36 +179,56 @@ pub enum Protocol {
     #[default]
     Compact,
     /// `0xAA, device, command & 0x7F, data…`: for a daisy chain of Pololu devices.
-    Pololu { device: u8 },
+    Pololu {
+        /// The card's device number, 0–[`MAX_DEVICE_NUMBER`] (a Maestro's default:
+        /// [`DEFAULT_DEVICE_NUMBER`]).
+        device: u8,
+    },
 }
 
 /// One command to the card.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Command {
+    /// The target of one channel: the pulse a servo channel ramps to, or an output channel's level.
     SetTarget {
+        /// The channel, 0-based.
         channel: u8,
+        /// The pulse; [`Pulse::OFF`] stops the pulses, an output is high at or above
+        /// [`OUTPUT_HIGH_THRESHOLD`].
         target: Pulse,
     },
     /// Targets for the channels `first_channel, first_channel + 1, …` in one packet (Mini Maestro only).
     SetMultipleTargets {
+        /// The block's first channel, 0-based.
         first_channel: u8,
+        /// One target per channel of the block, in channel order.
         targets: Vec<Pulse>,
     },
     /// Speed limit in (0.25 µs)/(10 ms); 0 = unlimited.
     SetSpeed {
+        /// The channel, 0-based.
         channel: u8,
+        /// The limit, (0.25 µs)/(10 ms).
         speed: u16,
     },
     /// Acceleration limit in (0.25 µs)/(10 ms)/(80 ms); 0 = unlimited (the card uses 0–255).
     SetAcceleration {
+        /// The channel, 0-based.
         channel: u8,
+        /// The limit, (0.25 µs)/(10 ms)/(80 ms).
         acceleration: u16,
     },
+    /// The channel's position: the pulse a servo or output channel is sending (quarter-µs), or an input
+    /// channel's reading (0–1023).
     GetPosition {
+        /// The channel, 0-based.
         channel: u8,
     },
+    /// Whether any speed- or acceleration-limited channel is still ramping (Mini Maestro only).
     GetMovingState,
+    /// The error register ([`MaestroErrors`]); the card clears it on this read.
     GetErrors,
+    /// Every channel to its home setting (as configured in the Control Center), as after an error.
     GoHome,
 }
 
@@ -303,14 +369,23 @@ pub fn decode_moving_state(reply: &[u8]) -> Result<bool, ProtocolError> {
 pub struct MaestroErrors(pub u16);
 
 impl MaestroErrors {
+    /// A byte's stop bit was not where expected (usually a baud rate other than the card's).
     pub const SERIAL_SIGNAL: u16 = 1 << 0;
+    /// The UART's hardware buffer overflowed.
     pub const SERIAL_OVERRUN: u16 = 1 << 1;
+    /// The firmware's receive buffer was full and a received byte was lost.
     pub const SERIAL_RX_BUFFER_FULL: u16 = 1 << 2;
+    /// A packet's CRC byte did not match (CRC mode only); the packet was ignored.
     pub const SERIAL_CRC: u16 = 1 << 3;
+    /// A malformed packet: an unknown command byte, or a packet cut short by another command.
     pub const SERIAL_PROTOCOL: u16 = 1 << 4;
+    /// The card's serial timeout (when configured) passed without a valid command.
     pub const SERIAL_TIMEOUT: u16 = 1 << 5;
+    /// The card's script overflowed or underflowed its data stack.
     pub const SCRIPT_STACK: u16 = 1 << 6;
+    /// The card's script overflowed or underflowed its call stack.
     pub const SCRIPT_CALL_STACK: u16 = 1 << 7;
+    /// The card's script's program counter went out of bounds.
     pub const SCRIPT_PROGRAM_COUNTER: u16 = 1 << 8;
 
     /// The documented bits and their names (Maestro user's guide, "Errors").
@@ -326,10 +401,12 @@ impl MaestroErrors {
         (Self::SCRIPT_PROGRAM_COUNTER, "script program counter error"),
     ];
 
+    /// Whether no bit is set.
     pub fn is_empty(self) -> bool {
         self.0 == 0
     }
 
+    /// Whether every bit set in `bit` is set in the register.
     pub fn contains(self, bit: u16) -> bool {
         self.0 & bit == bit
     }
