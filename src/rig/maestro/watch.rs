@@ -37,9 +37,19 @@ pub enum Role {
     #[default]
     Unknown,
     /// An actuator: a pulse in `[min, max]`, or 0 while the channel may be off.
-    Servo { min: Pulse, max: Pulse },
+    Servo {
+        /// The calibrated shortest pulse (`LegCalibration::pulse_min`).
+        min: Pulse,
+        /// The calibrated longest pulse (`LegCalibration::pulse_max`).
+        max: Pulse,
+    },
     /// A brake: exactly one of the two levels.
-    Output { low: Pulse, high: Pulse },
+    Output {
+        /// The level that locks the brake (`BrakeSettings::lock_target`).
+        low: Pulse,
+        /// The level that releases it (`BrakeSettings::release_target`).
+        high: Pulse,
+    },
     /// A feedback potentiometer: 0–1023.
     Input,
 }
@@ -47,16 +57,49 @@ pub enum Role {
 /// Why a reading cannot be the card's.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum Implausible {
+    /// An actuator's pulse outside its calibrated range (and not 0 while the channel may be off).
     #[error("{value} is outside the calibrated range {min}..={max} (or 0, off)")]
-    OutOfRange { value: u16, min: u16, max: u16 },
+    OutOfRange {
+        /// The pulse read, quarter-µs.
+        value: u16,
+        /// The calibrated shortest pulse, quarter-µs.
+        min: u16,
+        /// The calibrated longest pulse, quarter-µs.
+        max: u16,
+    },
+    /// A brake output at neither of its two levels.
     #[error("{value} is neither output level ({low} low, {high} high)")]
-    NotALevel { value: u16, low: u16, high: u16 },
+    NotALevel {
+        /// The level read, quarter-µs.
+        value: u16,
+        /// The locking level, quarter-µs.
+        low: u16,
+        /// The releasing level, quarter-µs.
+        high: u16,
+    },
+    /// A pulse where neither the last accepted reading nor the targets sent since, at the speed sent, can
+    /// have taken it by now (in the resynchronisation probe: a brake not at its low level).
     #[error("{value} is off the ramp: the targets sent allow {lo}..={hi} now")]
-    OffTheRamp { value: u16, lo: u16, hi: u16 },
+    OffTheRamp {
+        /// The pulse read, quarter-µs.
+        value: u16,
+        /// The smallest pulse allowed now, quarter-µs.
+        lo: u16,
+        /// The largest pulse allowed now, quarter-µs.
+        hi: u16,
+    },
+    /// An analog input reading above [`MAX_INPUT`].
     #[error("{value} is beyond an analog input's {MAX_INPUT}")]
-    NotAnInput { value: u16 },
+    NotAnInput {
+        /// The reading.
+        value: u16,
+    },
+    /// A Get Errors reply with bits the card does not document (any above bit 8).
     #[error("error register {value:#06x} has bits the card never sets")]
-    ErrorBits { value: u16 },
+    ErrorBits {
+        /// The register as read.
+        value: u16,
+    },
 }
 
 /// Where a channel's pulse was: an accepted reading and the targets it may have headed for since.
@@ -72,6 +115,7 @@ struct Anchor {
 /// One channel as the host knows it.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ChannelWatch {
+    /// What the channel is, which sets the values it can read.
     pub role: Role,
     /// Set Speed as sent by this host (`None`: never sent; 0 and `None` mean the pulse jumps).
     speed: Option<u16>,
@@ -91,14 +135,17 @@ fn ticks(d: Duration) -> u32 {
 }
 
 impl ChannelWatch {
+    /// The last target this host sent, quarter-µs (`None`: none yet).
     pub fn target(&self) -> Option<u16> {
         self.target
     }
 
+    /// A Set Speed went out to the channel (quarter-µs per 10 ms; 0: unlimited).
     pub fn on_speed(&mut self, speed: u16) {
         self.speed = Some(speed);
     }
 
+    /// A target went out to the channel: the pulse may head for it from now on.
     pub fn on_target(&mut self, target: Pulse) {
         let t = target.quarter_micros();
         self.target = Some(t);
@@ -191,10 +238,12 @@ impl Watch {
         &self.channels[usize::from(channel.min(MAX_CHANNELS - 1))]
     }
 
+    /// The channel's entry, to update (as [`Watch::channel`]).
     pub fn channel_mut(&mut self, channel: u8) -> &mut ChannelWatch {
         &mut self.channels[usize::from(channel.min(MAX_CHANNELS - 1))]
     }
 
+    /// A query went out: [`ChannelWatch::on_query_sent`] for every channel.
     pub fn on_query_sent(&mut self) {
         self.channels.iter_mut().for_each(ChannelWatch::on_query_sent);
     }
