@@ -37,51 +37,140 @@ const MAX_TIME_MS: u64 = 60_000;
 #[derive(Debug, Clone, PartialEq, Error)]
 #[error("{source_name}: {kind}")]
 pub struct RigFileError {
+    /// The file's path as given (or the name passed to [`RigFile::from_toml_str`]).
     pub source_name: String,
+    /// What is wrong with it.
     pub kind: RigFileErrorKind,
 }
 
 /// What is wrong with a rig file. Keys are TOML paths (`legs[2].pulse_max_us`; `legs[0]` is leg 1).
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum RigFileErrorKind {
+    /// The file could not be read ([`crate::fsutil::read_text`]'s refusal or the OS error, as a message).
     #[error("cannot read the file: {0}")]
     Io(String),
+    /// The text is not TOML, or has a key the schema does not know or a value of the wrong type.
     #[error("line {line}: {message}")]
-    Syntax { line: usize, message: String },
+    Syntax {
+        /// The line of the error, 1-based.
+        line: usize,
+        /// The TOML parser's message (its first line).
+        message: String,
+    },
+    /// `[[legs]]` has neither four entries nor none.
     #[error("legs has {found} entries, expected {LEGS} (leg 1 first) or none for the defaults")]
-    LegCount { found: usize },
+    LegCount {
+        /// How many it has.
+        found: usize,
+    },
+    /// A value outside what its key allows (a channel beyond the card, a zero time, a brake level on the
+    /// wrong side of 6000, a speed the card cannot express, ...).
     #[error("{key} = {value} must be {requirement}")]
-    OutOfRange { key: String, value: String, requirement: String },
+    OutOfRange {
+        /// The key's TOML path.
+        key: String,
+        /// The value as read, in the key's unit.
+        value: String,
+        /// What the value must be.
+        requirement: String,
+    },
+    /// A maximum not above its minimum (`pulse_max_us` over `pulse_min_us`, `length_max_m` over
+    /// `length_min_m`).
     #[error("{key} = {value} must be above {other_key} = {other_value}")]
-    NotAbove { key: String, value: String, other_key: String, other_value: String },
+    NotAbove {
+        /// The maximum's TOML path.
+        key: String,
+        /// Its value.
+        value: String,
+        /// The minimum's key within the same leg.
+        other_key: String,
+        /// Its value.
+        other_value: String,
+    },
+    /// Two keys (actuator, brake or feedback channels) name the same channel.
     #[error("{key} = {channel} is also used by {other_key}")]
-    ChannelClash { key: String, channel: u8, other_key: String },
+    ChannelClash {
+        /// The later key's TOML path.
+        key: String,
+        /// The shared channel, 0-based as on the card.
+        channel: u8,
+        /// The earlier key that took it.
+        other_key: String,
+    },
+    /// `serial.protocol` is neither `"compact"` nor `"pololu"`.
     #[error("serial.protocol = \"{found}\" must be \"compact\" or \"pololu\"")]
-    UnknownProtocol { found: String },
+    UnknownProtocol {
+        /// The value written.
+        found: String,
+    },
 }
 
 /// A conversion the calibration refuses. Legs are 0-based in the fields, 1-based in the messages.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum CalibrationError {
+    /// A leg index of 4 or more.
     #[error("there is no leg index {leg} (legs are 0..{LEGS})")]
-    NoLeg { leg: usize },
+    NoLeg {
+        /// The index asked for.
+        leg: usize,
+    },
+    /// A length outside the leg's calibrated `[length_min, length_max]` (beyond [`LENGTH_TOLERANCE`]).
     #[error("leg {}: length {length} m is outside the calibrated stroke [{min}, {max}] m", leg + 1)]
-    OutOfStroke { leg: usize, length: f64, min: f64, max: f64 },
+    OutOfStroke {
+        /// The leg, 0-based.
+        leg: usize,
+        /// The length asked for, metres.
+        length: f64,
+        /// The calibrated shortest length, metres.
+        min: f64,
+        /// The calibrated longest length, metres.
+        max: f64,
+    },
+    /// A pulse outside the leg's calibrated `[pulse_min, pulse_max]` (such as [`Pulse::OFF`]).
     #[error("leg {}: pulse {pulse} is outside the calibrated range [{min}, {max}]", leg + 1)]
-    PulseOutOfRange { leg: usize, pulse: Pulse, min: Pulse, max: Pulse },
+    PulseOutOfRange {
+        /// The leg, 0-based.
+        leg: usize,
+        /// The pulse to convert.
+        pulse: Pulse,
+        /// The calibrated shortest pulse.
+        min: Pulse,
+        /// The calibrated longest pulse.
+        max: Pulse,
+    },
+    /// A speed that rounds down to 0 Set Speed units (which the card reads as unlimited) or exceeds
+    /// [`MAX_U14`] with this leg's calibration.
     #[error("leg {}: speed {m_per_s} m/s is {units:.3} Maestro speed units, outside 1..={MAX_U14}", leg + 1)]
-    SpeedNotRepresentable { leg: usize, m_per_s: f64, units: f64 },
+    SpeedNotRepresentable {
+        /// The leg, 0-based.
+        leg: usize,
+        /// The speed asked for, m/s.
+        m_per_s: f64,
+        /// The speed in the card's (0.25 µs)/(10 ms), before rounding down.
+        units: f64,
+    },
+    /// The leg's calibrated length range and the model's stroke do not overlap: no length is both
+    /// reachable and calibrated ([`safety_within`](super::safety_within)).
     #[error(
         "leg {}: the rig file's calibration {:.4}..{:.4} m does not overlap the model's stroke {:.4}..{:.4} m",
         leg + 1, calibrated[0], calibrated[1], model[0], model[1]
     )]
-    StrokeDisjoint { leg: usize, calibrated: [f64; 2], model: [f64; 2] },
+    StrokeDisjoint {
+        /// The leg, 0-based.
+        leg: usize,
+        /// The rig file's `[length_min, length_max]`, metres.
+        calibrated: [f64; 2],
+        /// The stroke the controller was given for the leg (the model's), metres.
+        model: [f64; 2],
+    },
 }
 
 /// A brake's commanded state. Brakes are fail-safe: de-energised (output low) = locked.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum BrakeState {
+    /// Output low ([`BrakeSettings::lock_target`]): the coil is off and the brake holds the joint.
     Locked,
+    /// Output high ([`BrakeSettings::release_target`]): the coil is energised and the joint is free.
     Released,
 }
 
@@ -90,11 +179,13 @@ pub enum BrakeState {
 pub struct SerialSettings {
     /// Baud rate. The USB command port ignores it; it matters on the TTL port.
     pub baud: u32,
-    /// How long the host waits for each byte of a reply before calling the card silent.
+    /// How long the host waits for a whole reply, from its query's sending, before calling the card silent
+    /// (also the quiet interval of a resynchronisation's drain).
     pub reply_timeout: Duration,
     /// The serial timeout configured on the card (Control Center), or `None` if disabled. The card goes home
     /// (brakes locked) when it hears nothing for this long, so the host must talk more often than that.
     pub card_timeout: Option<Duration>,
+    /// How the commands are framed (with the device number for [`Protocol::Pololu`]).
     pub protocol: Protocol,
 }
 
@@ -129,33 +220,43 @@ pub struct MotionSettings {
 pub struct Feedback {
     /// An analog input channel (0–11).
     pub channel: u8,
-    /// Reading (0–1023) at the stroke minimum and at the stroke maximum; linear between.
+    /// Reading (0–1023) at the stroke minimum (`length_min`); linear between it and `raw_at_max`.
     pub raw_at_min: u16,
+    /// Reading (0–1023) at the stroke maximum (`length_max`); not equal to `raw_at_min`, but may be below it.
     pub raw_at_max: u16,
 }
 
 /// One leg: its channels and its length↔pulse calibration.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LegCalibration {
+    /// The servo channel of the leg's linear actuator (0-based, as on the card).
     pub actuator_channel: u8,
+    /// The digital-output channel of the leg's brake (0-based, as on the card).
     pub brake_channel: u8,
-    /// Pulse at the stroke minimum (fully retracted) and at the stroke maximum (fully extended).
+    /// Pulse at the stroke minimum (fully retracted).
     pub pulse_min: Pulse,
+    /// Pulse at the stroke maximum (fully extended); above `pulse_min`.
     pub pulse_max: Pulse,
-    /// Leg lengths (metres) at `pulse_min` and `pulse_max`.
+    /// Leg length at `pulse_min`, metres (base joint centre to spherical joint centre).
     pub length_min: f64,
+    /// Leg length at `pulse_max`, metres; above `length_min`, linear between.
     pub length_max: f64,
     /// The actuator's real speed, m/s: sets the card's Set Speed and the travel times.
     pub speed: f64,
+    /// The actuator's position potentiometer, if it has one wired (`None`: lengths are estimated).
     pub feedback: Option<Feedback>,
 }
 
 /// The rig file, validated.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RigFile {
+    /// `[serial]`: the link to the card.
     pub serial: SerialSettings,
+    /// `[brakes]`: output levels and timings.
     pub brakes: BrakeSettings,
+    /// `[motion]`: what the actuators share.
     pub motion: MotionSettings,
+    /// `[[legs]]`: channels and calibration, leg 1 at index 0.
     pub legs: [LegCalibration; LEGS],
 }
 
@@ -300,10 +401,12 @@ impl RigFile {
         }
     }
 
+    /// The actuator channels, leg 1 first.
     pub fn actuator_channels(&self) -> [u8; LEGS] {
         std::array::from_fn(|i| self.legs[i].actuator_channel)
     }
 
+    /// The brake channels, leg 1 first.
     pub fn brake_channels(&self) -> [u8; LEGS] {
         std::array::from_fn(|i| self.legs[i].brake_channel)
     }
