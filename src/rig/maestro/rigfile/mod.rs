@@ -222,7 +222,7 @@ pub struct Feedback {
     pub channel: u8,
     /// Reading (0–1023) at the stroke minimum (`length_min`); linear between it and `raw_at_max`.
     pub raw_at_min: u16,
-    /// Reading (0–1023) at the stroke maximum (`length_max`); not equal to `raw_at_min`, but may be below it.
+    /// Reading (0–1023) at the stroke maximum (`length_max`); differs from `raw_at_min`, may be below it.
     pub raw_at_max: u16,
 }
 
