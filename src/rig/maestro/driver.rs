@@ -85,34 +85,117 @@ impl Port for Box<dyn serialport::SerialPort> {
 /// What went wrong talking to the card.
 #[derive(Debug, Error)]
 pub enum MaestroError {
+    /// Opening: the serial port's path does not exist.
     #[error("serial port {path} does not exist ({message}); is the Maestro plugged in?")]
-    NoSuchDevice { path: String, message: String },
+    NoSuchDevice {
+        /// The port's path.
+        path: String,
+        /// The serial library's message.
+        message: String,
+    },
+    /// Opening: another program holds the port (exclusive mode or a lock).
     #[error("serial port {path} is busy (another program has it open): {message}")]
-    Busy { path: String, message: String },
+    Busy {
+        /// The port's path.
+        path: String,
+        /// The serial library's message.
+        message: String,
+    },
+    /// Opening: the user may not open the port.
     #[error("no permission to open serial port {path} ({message}); is the user in the dialout group?")]
-    PermissionDenied { path: String, message: String },
+    PermissionDenied {
+        /// The port's path.
+        path: String,
+        /// The serial library's message.
+        message: String,
+    },
+    /// Opening failed otherwise (or the port's buffers could not be cleared).
     #[error("cannot open serial port {path}: {message}")]
-    Open { path: String, message: String },
+    Open {
+        /// The port's path.
+        path: String,
+        /// The serial library's message.
+        message: String,
+    },
+    /// The card did not take a command's bytes in time, or its reply was not whole one reply time-out
+    /// after the query went out. Breaks the step.
     #[error(
         "the Maestro did not take or answer {command} within {timeout:?} (reply: {received} of {expected} bytes)"
     )]
-    Timeout { command: &'static str, timeout: Duration, received: usize, expected: usize },
+    Timeout {
+        /// The command's name ([`Command::name`]), or the probe's.
+        command: &'static str,
+        /// The time-out that ran out: the reply time-out (1 ms for a write while the link is unverified).
+        timeout: Duration,
+        /// Bytes of the reply that had arrived (0 for a write).
+        received: usize,
+        /// Bytes the reply has (0 for a write).
+        expected: usize,
+    },
+    /// The port is gone: end of file, a broken pipe, or an error a vanished tty or USB device gives. Nothing
+    /// can be sent or heard on it again.
     #[error("the serial port closed during {command} ({message}); was the Maestro unplugged?")]
-    Disconnected { command: &'static str, message: String },
+    Disconnected {
+        /// What was being done (a command's name, `a drain`, the probe).
+        command: &'static str,
+        /// The OS's message.
+        message: String,
+    },
+    /// Any other I/O error on the port; treated as a disconnection.
     #[error("serial I/O error during {command}: {message}")]
-    Io { command: &'static str, message: String },
+    Io {
+        /// What was being done.
+        command: &'static str,
+        /// The OS's message.
+        message: String,
+    },
+    /// The card's error register had bits set while the rig was running ([`super::MaestroRig`] raises it;
+    /// the driver only reads the register).
     #[error("the Maestro reported errors: {errors}")]
-    CardErrors { errors: MaestroErrors },
+    CardErrors {
+        /// The register as read (the read cleared it on the card).
+        errors: MaestroErrors,
+    },
+    /// Refused unsent: the link is unverified and the command is not one that is safe whatever the card's
+    /// state (or [`Maestro::wait`] was called with no query out).
     #[error("{command} not sent: the serial link is out of step ({cause}) until it is resynchronised")]
-    OutOfStep { command: &'static str, cause: String },
+    OutOfStep {
+        /// The command refused.
+        command: &'static str,
+        /// Why the link is unverified.
+        cause: String,
+    },
+    /// A whole reply that cannot be the card's ([`super::watch`]). Breaks the step.
     #[error("implausible reply to {command}{}: {reason}", channel.map_or(String::new(), |c| format!(" of channel {c}")))]
-    Implausible { command: &'static str, channel: Option<u8>, reason: Implausible },
+    Implausible {
+        /// The query's name, or the probe's.
+        command: &'static str,
+        /// The channel asked about (`None` for Get Errors).
+        channel: Option<u8>,
+        /// What makes it implausible.
+        reason: Implausible,
+    },
+    /// Bytes arrived that no query asked for (before a query, after a reply or the probe's reply), or the
+    /// line was never quiet during a start-up drain. Breaks the step.
     #[error("{bytes} bytes arrived {when} that nobody asked for")]
-    Unsolicited { bytes: usize, when: &'static str },
+    Unsolicited {
+        /// How many bytes (at least; 0 for a line that was never quiet).
+        bytes: usize,
+        /// When they arrived, for the message.
+        when: &'static str,
+    },
+    /// [`Maestro::begin`] while another query still waits for its reply; nothing was sent.
     #[error("{command} asked while another query waits for its reply")]
-    QueryPending { command: &'static str },
+    QueryPending {
+        /// The query refused.
+        command: &'static str,
+    },
+    /// A command could not be encoded, or a reply did not decode (a wrong length or value breaks the
+    /// step).
     #[error(transparent)]
     Protocol(#[from] ProtocolError),
+    /// The rig file's calibration refused a conversion (a length outside the stroke, a speed the card
+    /// cannot express, ...).
     #[error(transparent)]
     Calibration(#[from] CalibrationError),
 }
@@ -151,16 +234,22 @@ pub enum Query {
     Position(u8),
     /// Get Position of an analog input channel: 0–1023.
     Input(u8),
+    /// Get Errors: the error register (the read clears it on the card).
     Errors,
+    /// Get Moving State: whether a speed- or acceleration-limited ramp still runs (Mini Maestro only).
     MovingState,
 }
 
 /// The card's answer to a [`Query`], checked.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Answer {
+    /// To [`Query::Position`]: the pulse the channel is sending (within its role's range and ramp).
     Pulse(Pulse),
+    /// To [`Query::Input`]: the input's reading, 0–1023.
     Input(u16),
+    /// To [`Query::Errors`]: the error register, documented bits only.
     Errors(MaestroErrors),
+    /// To [`Query::MovingState`]: whether a ramp still runs.
     Moving(bool),
 }
 
@@ -305,15 +394,18 @@ impl<P: Port> Maestro<P> {
         }
     }
 
+    /// The same card, framing commands in `protocol` from now on.
     pub fn with_protocol(mut self, protocol: Protocol) -> Self {
         self.protocol = protocol;
         self
     }
 
+    /// The protocol commands are framed in.
     pub fn protocol(&self) -> Protocol {
         self.protocol
     }
 
+    /// The port, giving up the driver.
     pub fn into_inner(self) -> P {
         self.port
     }

@@ -21,6 +21,7 @@ pub enum ActuatorHold {
 pub struct StartupReport {
     /// The card's error register as start-up read it (reading clears it on the card).
     pub errors: MaestroErrors,
+    /// How start-up left each actuator, leg 1 first.
     pub actuators: [ActuatorHold; LEGS],
     /// Measured lengths of the legs with declared feedback, metres.
     pub feedback: [Option<f64>; LEGS],
@@ -30,10 +31,12 @@ pub struct StartupReport {
 /// it sent none), which the card ramps to — nothing was read to decide it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ShutdownReport {
+    /// The last target this host sent to each actuator, leg 1 first.
     pub targets: [Option<Pulse>; LEGS],
 }
 
 impl<P: Port> Maestro<P> {
+    /// One channel's target (Set Target): a pulse, an output level, or [`Pulse::OFF`].
     pub fn set_target(&mut self, channel: u8, target: Pulse) -> Result<(), MaestroError> {
         self.send(&Command::SetTarget { channel, target })
     }
