@@ -34,7 +34,6 @@ pub mod ipc;
 #[cfg(feature = "rig")]
 pub mod realtime;
 #[cfg(feature = "rig")]
-#[allow(missing_docs)] // not yet documented item by item
 pub mod rig;
 #[cfg(feature = "viz")]
 pub mod viz;

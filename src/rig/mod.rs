@@ -16,23 +16,54 @@ use std::time::Duration;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum RigError {
+    /// The simulated rig lost the platform: forward kinematics could not follow the lengths from the last
+    /// pose. Latches.
     #[error("the simulated platform pose was lost: {failure}")]
-    Tracking { failure: FkFailure },
+    Tracking {
+        /// Why the tracker gave up.
+        failure: FkFailure,
+    },
+    /// The simulated actuators moved while not exactly two legs were free (the structure was rigid).
+    /// Latches.
     #[error("the actuators moved while {engaged} brakes were engaged (exactly two legs must be free)")]
-    Jammed { engaged: usize },
+    Jammed {
+        /// How many brakes were engaged.
+        engaged: usize,
+    },
+    /// Any other failure of the device: for the Maestro, a command that could not be encoded, a length or
+    /// reading the calibration refuses, or a query while another was pending.
     #[error("rig device error: {message}")]
-    Device { message: String },
+    Device {
+        /// The device's message.
+        message: String,
+    },
+    /// The rig did not answer in time. No rig here raises it: a silent Maestro is
+    /// [`RigError::OutOfStep`].
     #[error("the rig did not answer within {timeout_ms} ms")]
-    Timeout { timeout_ms: u64 },
+    Timeout {
+        /// The time-out, milliseconds.
+        timeout_ms: u64,
+    },
+    /// The Maestro's error register had bits set while running (a serial or protocol error can mean the
+    /// card sent its outputs home).
     #[error("the servo card reported errors: {errors}")]
-    Card { errors: String },
+    Card {
+        /// The register, in hex and by the bits' names.
+        errors: String,
+    },
     /// The link to the rig answers out of step (late, short, garbled or implausible replies): every brake
     /// is locked and nothing it says is trusted until it is back in step; the controller stays up.
     #[error("the link to the rig is out of step: {message}")]
-    OutOfStep { message: String },
+    OutOfStep {
+        /// What put it out of step, or why it is not back yet.
+        message: String,
+    },
     /// The link to the rig is gone (port closed): the controller locks up and stops.
     #[error("lost the rig: {message}")]
-    Lost { message: String },
+    Lost {
+        /// Why: the port's error, or the fault stop that switched actuator pulses off.
+        message: String,
+    },
 }
 
 impl RigError {

@@ -15,7 +15,9 @@ use std::time::Duration;
 /// Timings of the simulated brakes, and whether the pose is tracked.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimOptions {
+    /// Time from a brake's lock command until it holds.
     pub engage_delay: Duration,
+    /// Time from a brake's release command until its joint is free.
     pub release_delay: Duration,
     /// Track the platform pose (off: lengths and brakes only, any lengths allowed).
     pub track_pose: bool,
@@ -67,6 +69,7 @@ impl SimRig {
         }
     }
 
+    /// The platform pose as last tracked (home while `track_pose` is off).
     pub fn pose(&self) -> Pose {
         self.pose
     }

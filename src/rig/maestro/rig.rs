@@ -139,6 +139,7 @@ impl<P: Port> MaestroRig<P> {
         Ok((rig, report))
     }
 
+    /// The rig file the rig was started with.
     pub fn rig_file(&self) -> &RigFile {
         &self.file
     }
