@@ -10,7 +10,7 @@ use std::path::Path;
 /// keep a hostile one (`/dev/zero`, a 10 GB file) from exhausting memory.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum FileKind {
-    /// The robot's URDF (XML) with its `rbrps` extension; at most 4 MiB.
+    /// The robot's URDF (XML) with its `<rbrps>` element; at most 4 MiB.
     Urdf,
     /// A plan (JSON) as `rbrps plan` writes it and `rbrps execute` reads it; at most 16 MiB.
     Plan,

@@ -127,9 +127,9 @@ pub enum MaestroError {
         command: &'static str,
         /// The time-out that ran out: the reply time-out (1 ms for a write while the link is unverified).
         timeout: Duration,
-        /// Bytes of the reply that had arrived (0 for a write).
+        /// Bytes of the reply that had arrived (0 when a port call itself timed out, as a write does).
         received: usize,
-        /// Bytes the reply has (0 for a write).
+        /// Bytes the reply has (0 when a port call itself timed out).
         expected: usize,
     },
     /// The port is gone: end of file, a broken pipe, or an error a vanished tty or USB device gives. Nothing
