@@ -12,14 +12,11 @@
 //! adapters' dependencies.
 
 // The pure core: no adapter dependency.
-#[allow(missing_docs)] // not yet documented item by item
 pub mod check;
-#[allow(missing_docs)] // not yet documented item by item
 pub mod fsutil;
 pub mod geometry;
 pub mod kinematics;
 pub mod maneuver;
-#[allow(missing_docs)] // not yet documented item by item
 pub mod model;
 pub mod plan;
 pub mod roadmap;
@@ -35,11 +32,8 @@ pub mod executor;
 #[allow(missing_docs)] // not yet documented item by item
 pub mod ipc;
 #[cfg(feature = "rig")]
-#[allow(missing_docs)] // not yet documented item by item
 pub mod realtime;
 #[cfg(feature = "rig")]
-#[allow(missing_docs)] // not yet documented item by item
 pub mod rig;
 #[cfg(feature = "viz")]
-#[allow(missing_docs)] // not yet documented item by item
 pub mod viz;
