@@ -94,25 +94,22 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &ExecuteArgs) -> CliResult {
         .check()?;
     let scene = args.recording.scene(model)?;
     let mut plan = load_plan(&args.plan, model)?;
-    let mut trajectory = trajectory_from_plan(model, &plan)
-        .map_err(|e| Failure::input(anyhow!("{}: {e}", args.plan.display())))?;
+    let mut trajectory = trajectory_from_plan(model, &plan);
     let settings = args.link.settings();
     settings.config().map_err(Failure::input)?;
     let mut options = ExecutorOptions::new(settings);
     options.heartbeat_timeout = Duration::from_millis(heartbeat);
     options.connect_timeout = Duration::from_millis(connect_ms);
-    let mut json = ExecuteJson { steps: plan.steps.len(), ..Default::default() };
+    let mut json = ExecuteJson { steps: plan.steps().len(), ..Default::default() };
     // From here on every exit is a failed task or success, and with --json prints exactly one object.
     let mut exec = connect(options).or_else(|f| failed(cli, &mut json, f))?;
     check_not_owned(exec.state()).or_else(|f| failed(cli, &mut json, f))?;
     check_not_in_fault(exec.state(), &mut json).or_else(|f| failed(cli, &mut json, f))?;
     if args.replan && check_at_start(exec.state(), &plan).is_err() {
         plan = replan(model, exec.state(), &plan).or_else(|f| failed(cli, &mut json, f))?;
-        trajectory = trajectory_from_plan(model, &plan)
-            .map_err(Failure::task)
-            .or_else(|f| failed(cli, &mut json, f))?;
-        json.steps = plan.steps.len();
-        json.replanned_from = Some(plan.start.pose);
+        trajectory = trajectory_from_plan(model, &plan);
+        json.steps = plan.steps().len();
+        json.replanned_from = Some(plan.start.pose.to_array());
     }
     check_at_start(exec.state(), &plan).or_else(|f| failed(cli, &mut json, f))?;
     let mut live = match scene {
@@ -138,7 +135,7 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &ExecuteArgs) -> CliResult {
         l.observe(since, &Progress { item: done, t_s: 0.0, planned: state.targets, state });
         let (text, ok) = match &outcome {
             Ok(_) => ("plan completed".to_string(), true),
-            Err(e) => (format!("stopped after {done} of {} steps: {e}", plan.steps.len()), false),
+            Err(e) => (format!("stopped after {done} of {} steps: {e}", plan.steps().len()), false),
         };
         match l.finish(since, &text, ok) {
             Ok(path) => json.recording = path,
@@ -157,7 +154,7 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &ExecuteArgs) -> CliResult {
             };
             json.steps_done = done;
             json.faults = fault::names(bits);
-            let what = format!("after {done} of {} steps: {e}{}", plan.steps.len(), what_to_do(&e));
+            let what = format!("after {done} of {} steps: {e}{}", plan.steps().len(), what_to_do(&e));
             failed(cli, &mut json, Failure::task(anyhow!(what)))
         }
     }
@@ -290,7 +287,7 @@ fn replan(model: &RobotModel, state: &State, old: &Plan) -> Result<Plan, Failure
             "--replan: the rig does not report its pose (a servo card measures only the leg lengths {} m): \
              plan with `rbrps plan --from POSE --to {}`",
             list(&state.lengths, 4),
-            list(&old.goal.pose, 5).replace(' ', "")
+            list(&old.goal.pose.to_array(), 5).replace(' ', "")
         )));
     }
     let from = Pose::from_array(state.pose);
@@ -299,13 +296,13 @@ fn replan(model: &RobotModel, state: &State, old: &Plan) -> Result<Plan, Failure
         list(&state.pose, 4)
     ));
     let objective = old.summary.as_ref().map_or("safe", |s| s.objective.as_str());
-    let plan = super::plan::plan_between(model, &from, &Pose::from_array(old.goal.pose), objective)?;
+    let plan = super::plan::plan_between(model, &from, &old.goal.pose, objective)?;
     plan.validate(model).map_err(|e| Failure::task(anyhow!("--replan: the new plan: {e}")))?;
     Ok(plan)
 }
 
 fn progress_bar(plan: &Plan) -> ProgressBar {
-    let bar = ProgressBar::new(plan.steps.len() as u64);
+    let bar = ProgressBar::new(plan.steps().len() as u64);
     let style = ProgressStyle::with_template("{bar:30} {pos}/{len} steps  {elapsed}  {msg}")
         .expect("a valid template");
     bar.set_style(style);
@@ -319,12 +316,12 @@ fn observe(bar: &ProgressBar, plan: &Plan, p: &Progress, done: &mut usize) {
     }
     *done = p.item;
     bar.set_position(p.item as u64);
-    bar.set_message(plan.steps.get(p.item).map_or("arriving".into(), step_text));
+    bar.set_message(plan.steps().get(p.item).map_or("arriving".into(), step_text));
 }
 
 fn step_text(step: &Step) -> String {
     match step {
-        Step::Lock { lock } => format!("lock legs {},{}", lock[0], lock[1]),
+        Step::Lock { lock } => format!("lock legs {lock}"),
         Step::Drive { drive } => format!("drive to {} m", list(&drive.lengths, 4)),
     }
 }
@@ -333,7 +330,7 @@ fn step_text(step: &Step) -> String {
 fn finished(model: &RobotModel, plan: &Plan, report: &ExecutionReport, json: &mut ExecuteJson) {
     let state = &report.final_state;
     json.completed = true;
-    json.steps_done = plan.steps.len();
+    json.steps_done = plan.steps().len();
     json.max_length_error_m = Some(report.max_length_error);
     json.ramped = Some(report.ramped);
     json.faults = fault::names(state.faults);
@@ -343,7 +340,7 @@ fn finished(model: &RobotModel, plan: &Plan, report: &ExecutionReport, json: &mu
         pose_by_fk(model, plan, &state.lengths).map(|p| (p, "forward kinematics"))
     };
     if let Some((pose, source)) = measured {
-        let goal = Pose::from_array(plan.goal.pose);
+        let goal = plan.goal.pose;
         json.final_pose = Some(pose.to_array());
         json.pose_source = Some(source);
         json.pose_error_m = Some((pose.translation - goal.translation).norm());
@@ -382,7 +379,7 @@ impl Live {
         plan: &Plan,
     ) -> Result<Option<Self>, Failure> {
         let Some(recorder) = args.open("rbrps execute", execution_blueprint(model))? else { return Ok(None) };
-        let log = LiveLog::start(&recorder.rec, model, scene, Pose::from_array(plan.start.pose))
+        let log = LiveLog::start(&recorder.rec, model, scene, plan.start.pose)
             .map_err(|e| Failure::task(anyhow!("cannot start the recording: {e}")))?;
         Ok(Some(Self { recorder, log, failed: false }))
     }

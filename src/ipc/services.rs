@@ -163,7 +163,7 @@ impl ClientPorts {
         self.send(command)?;
         loop {
             if let Some(state) = self.latest_state()?
-                && (answered(&state, command))
+                && answered(&state, command)
             {
                 return Ok(Some(state));
             }

@@ -37,7 +37,7 @@
 //! let scene = viz::UrdfScene::new(&model)?; // the robot as its URDF draws it
 //! viz::log_robot(&rec, &model, &scene)?;
 //! viz::log_roadmap(&rec, &model, &roadmap, Some(&route))?;
-//! viz::log_plan(&rec, &model, &scene, &viz::simulate(&model, &plan)?)?;
+//! viz::log_plan(&rec, &model, &scene, &rbrps::plan::playback::play_back(&model, &plan)?)?;
 //! rec.flush_blocking()?; // the file is complete (footer written) once flushed or dropped
 //! drop(rec);
 //! assert!(std::fs::metadata(&path)?.len() > 0);
@@ -55,7 +55,6 @@ mod plan;
 mod roadmap;
 mod robot;
 mod series;
-mod trajectory;
 mod urdf;
 
 pub use blueprint::{Layout, execution_blueprint, plan_blueprint, roadmap_blueprint, singularity_blueprint};
@@ -65,7 +64,6 @@ pub use live::{LiveLog, Observation, ROBOT_RATE_HZ};
 pub use plan::log_plan;
 pub use roadmap::{GRAPH_SCALE, log_roadmap};
 pub use robot::{log_pose, log_robot};
-pub use trajectory::{SAMPLES_PER_DRIVE, Sample, StepEvent, Trajectory, simulate};
 pub use urdf::{TF_STATIC, UrdfScene};
 
 /// The application id of every rbrps recording.
@@ -78,16 +76,27 @@ pub const STEP: &str = "step";
 /// Why a recording could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum VizError {
-    #[error("plan step {step}: {problem}")]
-    BadStep { step: usize, problem: String },
-    #[error("plan step {step}: the platform could not be tracked at {:.0}% of the drive: {reason}", fraction * 100.0)]
-    Tracking { step: usize, fraction: f64, reason: String },
+    /// The plan could not be played back (the platform could not be tracked along a drive).
+    #[error(transparent)]
+    Playback(#[from] crate::plan::playback::PlaybackError),
+    /// The model's URDF text could not be parsed for drawing, or lacks a joint the model names.
     #[error("the URDF: {0}")]
     Urdf(String),
+    /// A `<mesh>` file of the URDF's visuals could not be read (not found, a URL other than `file://`, a
+    /// relative path with no URDF file to resolve it against).
     #[error("the mesh '{file}' of link '{link}': {reason}")]
-    Mesh { link: String, file: String, reason: String },
+    Mesh {
+        /// The link whose `<visual>` names the mesh.
+        link: String,
+        /// The mesh's `filename` as written in the URDF.
+        file: String,
+        /// Why it could not be read.
+        reason: String,
+    },
+    /// A Rerun recording stream failed (opening it, logging to it).
     #[error("rerun: {0}")]
     Rerun(#[from] rerun::RecordingStreamError),
+    /// Rerun could not serialise data to be logged.
     #[error("rerun serialisation: {0}")]
     Serialization(#[from] rerun::SerializationError),
 }
