@@ -234,3 +234,117 @@ fn a_rig_that_is_not_at_the_plans_start_is_refused_before_anything_moves() {
     drop(watcher);
     link.finish();
 }
+
+/// A plan with a corner: the second maneuver starts with the pair the first ended with, so two drives follow
+/// each other with no lock step between them (as the planner writes them when consecutive maneuvers share a
+/// pair). Returns the plan and its lengths polyline (the start, then every drive's end).
+fn cornered_plan(model: &RobotModel) -> (Plan, Vec<[f64; 4]>) {
+    let home = Configuration::at(model, &model.home);
+    let h = model.home.to_array();
+    let mid =
+        Configuration::at(model, &Pose::from_array([h[0] + 0.01, h[1] - 0.005, h[2], 0.02, -0.01, 0.03]));
+    let mut steps = Vec::new();
+    maneuver(model, &home, &mid, &mut steps);
+    let Some(Step::Lock { lock: last }) = steps.get(2).copied() else { panic!("a maneuver locks twice") };
+    let opts = ManeuverOptions::default();
+    let second = (1..40).find_map(|k| {
+        let a = 0.002 * k as f64;
+        let goal = Configuration::at(model, &Pose::from_array([h[0] - a, h[1] + a, h[2], -0.01, 0.02, 0.0]));
+        let m = best_via_pose(model, &mid, &goal, &opts);
+        m.candidates.iter().find_map(|c| match c.outcome {
+            rbrps::maneuver::Outcome::Valid(v) if c.order.first == last => Some((goal, c.order, v.via)),
+            _ => None,
+        })
+    });
+    let (goal, order, via) = second.expect("a second maneuver that starts with the first one's last pair");
+    let drive = |a: &Configuration, b: &Configuration| Step::Drive {
+        drive: Drive {
+            lengths: b.lengths,
+            pose: b.pose,
+            duration: Some(model.drive_duration(&a.lengths, &b.lengths)),
+        },
+    };
+    steps.push(drive(&mid, &via));
+    steps.push(Step::Lock { lock: order.second });
+    steps.push(drive(&via, &goal));
+    let mut plan = Plan::new((&home).into(), PlanConfiguration::from(&goal), steps, 0.0).unwrap();
+    plan.model_hash = Some(model.hash());
+    plan.validate(model).expect("the cornered plan is one the robot can drive");
+    let mut polyline = vec![plan.start.lengths];
+    polyline.extend(plan.locked_drives().map(|d| d.drive.lengths));
+    (plan, polyline)
+}
+
+/// Distance (m, largest over the legs' straight line) from `p` to the polyline.
+fn off_polyline(p: &[f64; 4], polyline: &[[f64; 4]]) -> f64 {
+    let norm = |v: [f64; 4]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    polyline
+        .windows(2)
+        .map(|w| {
+            let d: [f64; 4] = std::array::from_fn(|k| w[1][k] - w[0][k]);
+            let len2 = d.iter().map(|x| x * x).sum::<f64>();
+            let t = if len2 > 0.0 {
+                ((0..4).map(|k| (p[k] - w[0][k]) * d[k]).sum::<f64>() / len2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            norm(std::array::from_fn(|k| p[k] - (w[0][k] + t * d[k])))
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+fn an_executor_that_runs_late_slows_down_but_never_cuts_a_corner_of_the_plan() {
+    let model = RobotModel::builtin();
+    let link = Link::new("xcorner");
+    let (plan, polyline) = cornered_plan(&model);
+    let corner = plan.steps().windows(2).position(|w| matches!(w, [Step::Drive { .. }, Step::Drive { .. }]));
+    assert!(corner.is_some(), "the plan has two drives in a row");
+    let file = link.write("plan.json", &plan.to_json());
+    let controller = link.controller();
+    let watcher = link.wait_alive();
+    let execute = link.execute(&file);
+    // The executor stalls for 35 ms every 60 ms (within the watchdog's 100 ms): each time it wakes its
+    // clock has run on, and the controller's targets fall behind the stream.
+    let done = std::sync::atomic::AtomicBool::new(false);
+    let (targets, stalls, last) = std::thread::scope(|scope| {
+        let stall = scope.spawn(|| {
+            let mut n = 0;
+            while !done.load(std::sync::atomic::Ordering::Relaxed) && n < 400 {
+                std::thread::sleep(Duration::from_millis(60));
+                execute.signal(nix::sys::signal::Signal::SIGSTOP);
+                std::thread::sleep(Duration::from_millis(35));
+                execute.signal(nix::sys::signal::Signal::SIGCONT);
+                n += 1;
+            }
+            n
+        });
+        let mut targets = Vec::new();
+        let mut last = None;
+        let since = Instant::now();
+        'watching: while since.elapsed() < Duration::from_secs(30) {
+            watcher.wait_state_event(Duration::from_millis(5)).unwrap();
+            while let Some(s) = watcher.state.receive().unwrap() {
+                if s.mode == 1 {
+                    targets.push(s.targets);
+                }
+                last = Some(*s);
+                if !targets.is_empty() && (s.mode == 0 || s.mode == 4) {
+                    break 'watching;
+                }
+            }
+        }
+        done.store(true, std::sync::atomic::Ordering::Relaxed);
+        (targets, stall.join().unwrap(), last)
+    });
+    let (status, out, err) = execute.wait(Duration::from_secs(10));
+    assert!(status.success(), "execute failed: {out} {err}; the controller's last state {last:?}");
+    assert!(stalls >= 10 && targets.len() > 200, "{stalls} stalls, {} states", targets.len());
+    let worst = targets.iter().map(|t| off_polyline(t, &polyline)).fold(0.0, f64::max);
+    assert!(worst < 1e-9, "the controller's targets left the plan's path by {:.3} mm", worst * 1e3);
+    controller.sigterm();
+    let (status, _, _) = controller.wait(Duration::from_secs(5));
+    assert!(status.success());
+    drop(watcher);
+    link.finish();
+}

@@ -22,7 +22,9 @@
 //! - Between two setpoints the lengths are interpolated linearly and one command is sent per controller
 //!   state (one per controller cycle, which also feeds the watchdog). The first setpoint starts from the
 //!   measured lengths at t = 0. Setpoints that ask for more than the actuator speed are slowed by the
-//!   controller (ramped); the executor waits for arrival before every switch and at the end.
+//!   controller (ramped); the executor waits for arrival before every switch and at the end, and at a
+//!   corner between two setpoints (two drives with no switch between) until the controller's targets are
+//!   on it, so that a late cycle slows the motion down instead of cutting the corner.
 //! - `SwitchPair` is only ever asked of the controller, which does the safe switch; the executor re-sends
 //!   it each cycle (idempotent, keeps the watchdog fed) until the state shows RUNNING with that pair.
 //! - The first item must lock a pair (the controller starts with all brakes locked). At the end the
@@ -345,6 +347,9 @@ impl Executor {
                 TrajectoryItem::Setpoint { t_s, lengths } => {
                     clock = self.segment(prev, (t_s, lengths), index, clock, observer)?;
                     prev = (t_s, lengths);
+                    if matches!(trajectory.get(index + 1), Some(TrajectoryItem::Setpoint { .. })) {
+                        clock = self.turn(lengths, index, t_s, observer)?;
+                    }
                 }
             }
         }
@@ -374,6 +379,36 @@ impl Executor {
             if s >= 1.0 {
                 return Ok(clock.max(to.0));
             }
+        }
+    }
+
+    /// A corner between two drives (no lock step between them): holds it as the setpoint until the
+    /// controller's targets are exactly there. The controller ramps straight from its targets to the newest
+    /// setpoint, so after a late cycle (its targets behind the stream) the next drive's first setpoint would
+    /// make it cut the corner — lengths off the plan's checked path, with the structure free to follow them.
+    /// Returns the corner's trajectory time, so that the next drive starts from it rather than catching up.
+    fn turn(
+        &mut self,
+        corner: [f64; LEGS],
+        item: usize,
+        t_s: f64,
+        observer: &mut dyn FnMut(&Progress),
+    ) -> Result<f64, ExecutorError> {
+        let since = Instant::now();
+        loop {
+            let state = self.next_checked()?;
+            observer(&Progress { item, t_s, planned: corner, state });
+            if state.goal == corner && state.targets == corner {
+                return Ok(t_s);
+            }
+            if since.elapsed() > self.options.arrival_timeout {
+                let error_m = (0..LEGS).map(|k| (state.targets[k] - corner[k]).abs()).fold(0.0, f64::max);
+                return Err(ExecutorError::NotReached {
+                    waited_ms: since.elapsed().as_millis() as u64,
+                    error_m,
+                });
+            }
+            self.send(CommandKind::Setpoint, corner, None)?;
         }
     }
 

@@ -184,10 +184,16 @@ impl ClientPorts {
         Ok(latest)
     }
 
-    /// Waits up to `timeout` for a state notification (drains it).
+    /// Waits up to `timeout` for a state notification (drains it). [`IpcError::Interrupted`] only for a
+    /// SIGINT or SIGTERM: other signals end a wait early too (on Linux a stopped and continued process sees
+    /// its wait fail with EINTR, without a handler), and those are a wake-up, not a request to end.
     pub fn wait_state_event(&self, timeout: std::time::Duration) -> Result<(), IpcError> {
         match self.state_events.timed_wait(|_| {}, timeout) {
-            Err(ListenerWaitError::InterruptSignal) => Err(IpcError::Interrupted),
+            // `Node::wait` reports (and consumes) a pending termination request; a zero wait returns at once.
+            Err(ListenerWaitError::InterruptSignal) => match self.node.wait(std::time::Duration::ZERO) {
+                Err(_) => Err(IpcError::Interrupted),
+                Ok(()) => Ok(()),
+            },
             r => r.map(|_| ()).iox("wait for the state"),
         }
     }
