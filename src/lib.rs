@@ -23,13 +23,10 @@ pub mod roadmap;
 
 // Adapters, each behind its Cargo feature (all on by default).
 #[cfg(feature = "rig")]
-#[allow(missing_docs)] // not yet documented item by item
 pub mod controller;
 #[cfg(feature = "rig")]
-#[allow(missing_docs)] // not yet documented item by item
 pub mod executor;
 #[cfg(feature = "rig")]
-#[allow(missing_docs)] // not yet documented item by item
 pub mod ipc;
 #[cfg(feature = "rig")]
 pub mod realtime;

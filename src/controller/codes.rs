@@ -48,6 +48,7 @@ impl Mode {
 pub struct Faults(u32);
 
 impl Faults {
+    /// No fault.
     pub const NONE: Self = Self(0);
     /// No command for longer than the watchdog time while brakes were released.
     pub const WATCHDOG: Self = Self(1 << 0);
@@ -98,6 +99,7 @@ impl Faults {
         Self(bits)
     }
 
+    /// Whether no fault is latched.
     pub const fn is_empty(self) -> bool {
         self.0 == 0
     }
@@ -153,6 +155,7 @@ pub enum Refusal {
 }
 
 impl Refusal {
+    /// Every refusal, in code order.
     pub const ALL: [Self; 10] = [
         Self::NotFinite,
         Self::OutOfStroke,
@@ -197,16 +200,27 @@ impl Refusal {
 pub mod fault {
     use super::Faults;
 
+    /// The wire bit of [`Faults::WATCHDOG`].
     pub const WATCHDOG: u32 = Faults::WATCHDOG.bits();
+    /// The wire bit of [`Faults::RIG_READ`].
     pub const RIG_READ: u32 = Faults::RIG_READ.bits();
+    /// The wire bit of [`Faults::RIG_APPLY`].
     pub const RIG_APPLY: u32 = Faults::RIG_APPLY.bits();
+    /// The wire bit of [`Faults::TRACKING`].
     pub const TRACKING: u32 = Faults::TRACKING.bits();
+    /// The wire bit of [`Faults::JAMMED`].
     pub const JAMMED: u32 = Faults::JAMMED.bits();
+    /// The wire bit of [`Faults::BRAKE_TIMEOUT`].
     pub const BRAKE_TIMEOUT: u32 = Faults::BRAKE_TIMEOUT.bits();
+    /// The wire bit of [`Faults::FOLLOWING`].
     pub const FOLLOWING: u32 = Faults::FOLLOWING.bits();
+    /// The wire bit of [`Faults::BAD_READING`].
     pub const BAD_READING: u32 = Faults::BAD_READING.bits();
+    /// The wire bit of [`Faults::CARD_ERROR`].
     pub const CARD_ERROR: u32 = Faults::CARD_ERROR.bits();
+    /// The wire bit of [`Faults::RIG_LOST`].
     pub const RIG_LOST: u32 = Faults::RIG_LOST.bits();
+    /// The wire bit of [`Faults::LINK`].
     pub const LINK: u32 = Faults::LINK.bits();
 
     /// The names of the bits set in `bits`.
@@ -219,16 +233,27 @@ pub mod fault {
 pub mod refusal {
     use super::Refusal;
 
+    /// No refusal.
     pub const NONE: u32 = 0;
+    /// The wire code of [`Refusal::NotFinite`].
     pub const NOT_FINITE: u32 = Refusal::NotFinite.code();
+    /// The wire code of [`Refusal::OutOfStroke`].
     pub const OUT_OF_STROKE: u32 = Refusal::OutOfStroke.code();
+    /// The wire code of [`Refusal::NotRunning`].
     pub const NOT_RUNNING: u32 = Refusal::NotRunning.code();
+    /// The wire code of [`Refusal::UnknownKind`].
     pub const UNKNOWN_KIND: u32 = Refusal::UnknownKind.code();
+    /// The wire code of [`Refusal::BadPair`].
     pub const BAD_PAIR: u32 = Refusal::BadPair.code();
+    /// The wire code of [`Refusal::InFault`].
     pub const IN_FAULT: u32 = Refusal::InFault.code();
+    /// The wire code of [`Refusal::Owned`].
     pub const OWNED: u32 = Refusal::Owned.code();
+    /// The wire code of [`Refusal::Stopped`].
     pub const STOPPED: u32 = Refusal::Stopped.code();
+    /// The wire code of [`Refusal::NotInFault`].
     pub const NOT_IN_FAULT: u32 = Refusal::NotInFault.code();
+    /// The wire code of [`Refusal::NoSender`].
     pub const NO_SENDER: u32 = Refusal::NoSender.code();
 
     /// The short name of a code (`"none"` for 0, `"unknown"` for a code this release does not know).

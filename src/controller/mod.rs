@@ -112,10 +112,15 @@ impl SafetyConfig {
 /// What a command asks for, decoded from the wire.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Request {
+    /// Drive the actuators toward these lengths, metres (RUNNING only).
     Setpoint([f64; LEGS]),
+    /// Make this the locked pair, through the safe switch.
     SwitchPair(LockedPair),
+    /// Stop the actuators where they are, brakes as they are (HOLD).
     Hold,
+    /// Leave FAULT (brakes stay locked; mode IDLE).
     Reset,
+    /// Stop the actuators, then lock every brake (from any sender; it ends the owner's run).
     Stop,
     /// A command that could not be decoded, and why.
     Malformed(Refusal),
@@ -126,8 +131,11 @@ pub enum Request {
 pub struct Incoming {
     /// Who sent it (never 0 for a valid command).
     pub sender: u64,
+    /// The sender's number for this command (increasing per sender).
     pub sequence: u64,
+    /// When the sender sent it, nanoseconds on the sender's clock.
     pub stamp_ns: u64,
+    /// What it asks for.
     pub request: Request,
 }
 
@@ -141,6 +149,7 @@ pub struct RigOutput {
 }
 
 impl RigOutput {
+    /// How many brakes are commanded released (never more than two).
     pub fn released_count(&self) -> usize {
         self.release.iter().filter(|&&r| r).count()
     }
@@ -174,24 +183,37 @@ pub struct DeviceReport {
 /// A snapshot for the state message.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Status {
+    /// The mode (IDLE, RUNNING, SWITCHING, HOLD, FAULT).
     pub mode: Mode,
+    /// The faults latched since the last Reset.
     pub faults: Faults,
     /// The locked pair when exactly two brakes are commanded released.
     pub pair: Option<LockedPair>,
+    /// What the rig is told this cycle.
     pub output: RigOutput,
+    /// The newest accepted setpoint, metres (the targets ramp toward it).
     pub goal: [f64; LEGS],
+    /// Sequence of the latest command applied.
     pub last_sequence: u64,
+    /// The sender's stamp of that command, nanoseconds.
     pub command_stamp_ns: u64,
+    /// Commands refused so far.
     pub refused: u64,
+    /// Sequence of the latest refused command.
     pub last_refused_sequence: u64,
+    /// Why it was refused.
     pub last_refusal: Option<Refusal>,
+    /// Setpoints that asked for more than the actuator speed and were slowed.
     pub ramped: u64,
     /// The owner's sender id; 0 = nobody owns the rig.
     pub owner: u64,
+    /// Sender of the latest command applied.
     pub last_sender: u64,
+    /// Sender of the latest refused command.
     pub last_refused_sender: u64,
     /// The owner the latest Stop from another sender ended, and who sent that Stop (0 = none).
     pub stopped_owner: u64,
+    /// See `stopped_owner`.
     pub stopped_by: u64,
 }
 
@@ -286,6 +308,7 @@ impl Controller {
         }
     }
 
+    /// The safety settings it runs with.
     pub fn config(&self) -> &SafetyConfig {
         &self.cfg
     }
@@ -295,6 +318,7 @@ impl Controller {
         self.output
     }
 
+    /// The mode now.
     pub fn mode(&self) -> Mode {
         match self.phase {
             Phase::Idle => Mode::Idle,
@@ -305,6 +329,7 @@ impl Controller {
         }
     }
 
+    /// Everything the state message reports, now.
     pub fn status(&self) -> Status {
         let c = self.counters;
         let pair = if self.output.released_count() == 2 {

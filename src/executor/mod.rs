@@ -56,17 +56,27 @@ use std::time::{Duration, Instant};
 /// One item of a trajectory.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum TrajectoryItem {
-    /// Be at `lengths` (metres) at trajectory time `t_s` (seconds).
-    Setpoint { t_s: f64, lengths: [f64; LEGS] },
+    /// Be at `lengths` at trajectory time `t_s`.
+    Setpoint {
+        /// Trajectory time, seconds (non-decreasing along the trajectory).
+        t_s: f64,
+        /// The four leg lengths, metres.
+        lengths: [f64; LEGS],
+    },
     /// Make `pair` the locked pair (the controller's safe switch).
-    SwitchPair { pair: LockedPair },
+    SwitchPair {
+        /// The pair to lock; the other two are released once it holds.
+        pair: LockedPair,
+    },
 }
 
+/// A whole trajectory, in order; see [`TrajectoryItem`].
 pub type Trajectory = Vec<TrajectoryItem>;
 
 /// Settings of the executor.
 #[derive(Debug, Clone)]
 pub struct ExecutorOptions {
+    /// Which controller (rig name, iceoryx2 prefix and root).
     pub ipc: IpcSettings,
     /// No heartbeat change for this long = the controller is gone.
     pub heartbeat_timeout: Duration,
@@ -81,6 +91,7 @@ pub struct ExecutorOptions {
 }
 
 impl ExecutorOptions {
+    /// The defaults (heartbeat 100 ms, connect 3 s, …) for the controller named by `ipc`.
     pub fn new(ipc: IpcSettings) -> Self {
         Self {
             ipc,
@@ -99,26 +110,76 @@ impl ExecutorOptions {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ExecutorError {
     #[error(transparent)]
+    /// An iceoryx2 call failed.
     Ipc(IpcError),
     #[error("no controller for rig '{rig}' answered within {waited_ms} ms")]
-    NoController { rig: String, waited_ms: u64 },
+    /// No state arrived from the controller within the connect time-out.
+    NoController {
+        /// The rig name.
+        rig: String,
+        /// How long it waited, ms.
+        waited_ms: u64,
+    },
     #[error("the controller stopped: no heartbeat for {silent_ms} ms (last heartbeat {heartbeat})")]
-    ControllerLost { silent_ms: u64, heartbeat: u64 },
+    /// The heartbeat stopped changing: the controller is gone or stuck.
+    ControllerLost {
+        /// How long the heartbeat stood still, ms.
+        silent_ms: u64,
+        /// The last heartbeat seen.
+        heartbeat: u64,
+    },
     #[error("the controller reports FAULT (fault bits {faults:#x}: {})", crate::controller::fault::names(*faults).join(", "))]
-    ControllerFault { faults: u32 },
+    /// The controller went to FAULT (every brake locked).
+    ControllerFault {
+        /// The fault bits (`controller::fault`).
+        faults: u32,
+    },
     #[error("the controller refused command {sequence} (refusal code {code}: {})", crate::controller::refusal::name(*code))]
-    Refused { sequence: u64, code: u32 },
+    /// The controller refused a command.
+    Refused {
+        /// The refused command's sequence number.
+        sequence: u64,
+        /// The refusal code (`controller::refusal`).
+        code: u32,
+    },
     #[error("the rig is owned by another sender ({owner:#x}, process {}): one executor at a time", crate::ipc::payload::sender_pid(*owner))]
-    Owned { owner: u64 },
+    /// Another sender owns the rig.
+    Owned {
+        /// The owner's sender id (its process id in the high bits).
+        owner: u64,
+    },
     #[error("the run was stopped by another sender ({by:#x}, process {}); every brake locks", crate::ipc::payload::sender_pid(*by))]
-    Stopped { by: u64 },
+    /// Another sender's Stop ended this run.
+    Stopped {
+        /// The stopping sender's id.
+        by: u64,
+    },
     #[error("trajectory item {index}: {message}")]
-    BadTrajectory { index: usize, message: String },
+    /// The trajectory is malformed (times going back, a length not finite, no first lock).
+    BadTrajectory {
+        /// The item, 0-based.
+        index: usize,
+        /// What is wrong with it.
+        message: String,
+    },
     #[error("the switch to pair {pair} did not finish within {waited_ms} ms")]
-    SwitchTimeout { pair: LockedPair, waited_ms: u64 },
+    /// A pair switch did not finish in time.
+    SwitchTimeout {
+        /// The pair asked for.
+        pair: LockedPair,
+        /// How long it waited, ms.
+        waited_ms: u64,
+    },
     #[error("the actuators did not reach the setpoint within {waited_ms} ms (error {error_m:.2e} m)")]
-    NotReached { waited_ms: u64, error_m: f64 },
+    /// The actuators did not arrive in time.
+    NotReached {
+        /// How long it waited, ms.
+        waited_ms: u64,
+        /// The largest remaining length error, metres.
+        error_m: f64,
+    },
     #[error("interrupted by a signal; the rig was told to stop")]
+    /// SIGINT or SIGTERM: the executor sent Stop.
     Interrupted,
 }
 
@@ -140,6 +201,7 @@ pub struct Progress {
     pub t_s: f64,
     /// The lengths the executor asked for this cycle.
     pub planned: [f64; LEGS],
+    /// The controller's state this cycle.
     pub state: State,
 }
 
@@ -150,7 +212,9 @@ pub struct ExecutionReport {
     pub final_state: State,
     /// Largest |measured − final setpoint| over the legs, metres.
     pub max_length_error: f64,
+    /// Commands sent.
     pub commands_sent: u64,
+    /// States received.
     pub states_received: u64,
     /// Setpoints the controller slowed to the speed limit.
     pub ramped: u64,

@@ -29,7 +29,9 @@ use std::time::{Duration, Instant};
 /// How the cycle is timed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Ticks {
+    /// Sleep to each tick's absolute deadline (the default): no drift, jitter of the wake-up only.
     Precise,
+    /// Sleep one period after each cycle's work (drifts by the work's time).
     Interval,
     /// The precise schedule, but busy-polling the command subscriber between ticks instead of sleeping:
     /// a command is taken within a microsecond of its arrival, and one CPU is kept busy. Not the default.
@@ -39,9 +41,11 @@ pub enum Ticks {
 /// Options of the loop.
 #[derive(Debug, Clone)]
 pub struct LoopOptions {
+    /// Which rig and iceoryx2 universe to serve.
     pub ipc: IpcSettings,
     /// Cycles per second.
     pub rate_hz: f64,
+    /// How each cycle is timed.
     pub ticks: Ticks,
     /// Stop after this many cycles (benchmarks, tests); `None` = until a signal.
     pub max_cycles: Option<u64>,
@@ -52,11 +56,13 @@ pub struct LoopOptions {
 /// How the loop ended.
 #[derive(Debug, Clone, Default)]
 pub struct LoopReport {
+    /// Cycles run.
     pub cycles: u64,
     /// Start of every cycle, relative to the loop start (only with `record_periods`).
     pub cycle_starts: Vec<Duration>,
     /// Stale nodes removed at start-up.
     pub dead_nodes_cleaned: u64,
+    /// The controller's mode at the end.
     pub final_mode: Option<Mode>,
 }
 

@@ -19,13 +19,32 @@ pub use payload::{Command, CommandKind, State};
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum IpcError {
     #[error("iceoryx2: cannot {action}: {message}")]
-    Iceoryx { action: &'static str, message: String },
+    /// An iceoryx2 call failed (`action` says which; the message is iceoryx2's).
+    Iceoryx {
+        /// What rbrps was doing ("publish the state", …).
+        action: &'static str,
+        /// iceoryx2's error.
+        message: String,
+    },
     #[error("invalid iceoryx2 {what} '{value}': {message}")]
-    Setting { what: &'static str, value: String, message: String },
+    /// An iceoryx2 setting (prefix, root, rig name) is not valid.
+    Setting {
+        /// Which setting.
+        what: &'static str,
+        /// The value given.
+        value: String,
+        /// Why iceoryx2 refused it.
+        message: String,
+    },
     #[error("interrupted by a signal")]
+    /// SIGINT or SIGTERM arrived during a wait.
     Interrupted,
     #[error("the rig failed at start-up: {message}")]
-    Rig { message: String },
+    /// The rig could not be started (port, rig file, card).
+    Rig {
+        /// What failed.
+        message: String,
+    },
 }
 
 /// Maps any iceoryx2 error into [`IpcError::Iceoryx`].

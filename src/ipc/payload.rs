@@ -60,6 +60,7 @@ pub struct Command {
     pub kind: u32,
     /// The locked pair, 1-based legs `i < j` (used by SwitchPair only; 0,0 otherwise).
     pub pair: [u8; 2],
+    /// Zero.
     pub reserved: [u8; 2],
     /// Who sends it: a number unique among the live senders, never 0 ([`sender_id`]: the process id and
     /// a per-process counter). The controller gives the rig to one sender at a time and names senders in
@@ -136,12 +137,14 @@ pub struct State {
     pub brakes_engaged: [u8; 4],
     /// The locked pair, 1-based; 0,0 when not exactly one pair is locked (IDLE, FAULT, mid-switch).
     pub pair: [u8; 2],
+    /// Zero.
     pub reserved: [u8; 2],
     /// The pulse the servo card reports sending to each actuator (Get Position), quarter-µs; 0 when the
     /// card is not driving it, or the rig has no card (the simulator). Not where the actuator is.
     pub card_pulses: [u16; 4],
     /// The last non-empty error register the card reported while running (Maestro bits); 0 = none.
     pub card_errors: u16,
+    /// Zero.
     pub reserved2: [u8; 6],
     /// The sender that owns the rig (took it with a SwitchPair from IDLE); 0 = nobody.
     pub owner: u64,

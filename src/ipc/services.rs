@@ -19,6 +19,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::{event, publish_subscribe};
 
+/// The iceoryx2 service variant rbrps uses (inter-process, shared memory).
 pub type Svc = ipc::Service;
 
 /// `rbrps/<rig>/command`
@@ -81,14 +82,20 @@ fn event_service(node: &Node<Svc>, name: &str) -> Result<event::PortFactory<Svc>
 
 /// What the controller holds: commands in, state out.
 pub struct ControllerPorts {
+    /// Commands from the executors and other senders.
     pub commands: Subscriber<Svc, Command, ()>,
+    /// Woken when a command arrives.
     pub command_events: Listener<Svc>,
+    /// The state, published every cycle.
     pub state: Publisher<Svc, State, ()>,
+    /// Wakes the clients after each state.
     pub state_events: Notifier<Svc>,
+    /// The controller's iceoryx2 node.
     pub node: Node<Svc>,
 }
 
 impl ControllerPorts {
+    /// Opens (or creates) the rig's services as its controller: fails if another controller holds them.
     pub fn open(config: &Config, rig: &str) -> Result<Self, IpcError> {
         let node = create_node(config, &format!("rbrps-controller-{rig}"))?;
         let commands =
@@ -120,14 +127,20 @@ fn answered(state: &State, command: Command) -> bool {
 
 /// What a client (executor, watcher) holds: commands out, state in.
 pub struct ClientPorts {
+    /// Commands to the controller.
     pub commands: Publisher<Svc, Command, ()>,
+    /// Wakes the controller after a command.
     pub command_events: Notifier<Svc>,
+    /// The controller's state.
     pub state: Subscriber<Svc, State, ()>,
+    /// Woken after each state.
     pub state_events: Listener<Svc>,
+    /// This client's iceoryx2 node.
     pub node: Node<Svc>,
 }
 
 impl ClientPorts {
+    /// Opens the rig's services as a client named `role` (e.g. `executor-PID`).
     pub fn open(config: &Config, rig: &str, role: &str) -> Result<Self, IpcError> {
         let node = create_node(config, &format!("rbrps-{role}-{rig}"))?;
         let commands = command_service(&node, rig)?.publisher_builder().create().iox("publish commands")?;
