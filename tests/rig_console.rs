@@ -196,10 +196,7 @@ fn status_while_idle_running_and_in_fault_then_reset_and_plan_from_the_rig_reach
     let done = json(&out);
     assert!(done["completed"] == true && done["pose_error_m"].as_f64().unwrap() < 1e-3, "{done}");
 
-    drop(w);
-    ctl.sigterm();
-    assert!(ctl.wait(Duration::from_secs(5)).0.success());
-    u.finish();
+    end(u, ctl, w);
 }
 
 #[test]
@@ -238,10 +235,7 @@ fn rig_stop_mid_drive_ends_the_run_and_locks_every_brake_and_is_safe_twice() {
     assert!(status.success() && out.contains("every brake locked"), "{out} {err}");
     let s = status_of(&w);
     assert!(s.mode == 0 && s.faults == 0 && s.all_locked(), "{s:?}");
-    drop(w);
-    ctl.sigterm();
-    assert!(ctl.wait(Duration::from_secs(5)).0.success());
-    u.finish();
+    end(u, ctl, w);
 }
 
 fn status_of(w: &Watcher) -> State {
@@ -279,10 +273,7 @@ fn a_stop_mid_switch_wins_over_the_switch_and_the_setpoints_that_follow() {
     let (status, out, _) = exec.wait(Duration::from_secs(1));
     assert_eq!(status.code(), Some(1), "{out}");
     drop(ports);
-    drop(w);
-    ctl.sigterm();
-    assert!(ctl.wait(Duration::from_secs(5)).0.success());
-    u.finish();
+    end(u, ctl, w);
 }
 
 #[test]
@@ -315,10 +306,7 @@ fn a_second_executor_is_refused_and_names_the_owner_and_the_first_run_goes_on() 
     assert!(status.success(), "{err}");
     let (status, _, _) = first.wait(Duration::from_secs(5));
     assert_eq!(status.code(), Some(1));
-    drop(w);
-    ctl.sigterm();
-    assert!(ctl.wait(Duration::from_secs(5)).0.success());
-    u.finish();
+    end(u, ctl, w);
 }
 
 #[test]
@@ -346,10 +334,7 @@ fn execute_replan_goes_on_from_where_a_stop_left_the_rig() {
     let done = json(&out);
     assert!(done["replanned_from"].is_array() && done["completed"] == true, "{done}");
     assert!(done["pose_error_m"].as_f64().unwrap() < 1e-3, "{done}");
-    drop(w);
-    ctl.sigterm();
-    assert!(ctl.wait(Duration::from_secs(5)).0.success());
-    u.finish();
+    end(u, ctl, w);
 }
 
 #[test]
@@ -386,5 +371,14 @@ fn status_watch_prints_a_line_per_change_and_ends_with_the_controller_or_ctrl_c(
     // A line per change, not per state: a few dozen for a run of a few seconds at 200 states a second.
     assert!(lines.len() < 100, "{} lines", lines.len());
     drop(w);
+    u.finish();
+}
+
+/// The end of a test with a controller: the watcher goes, the controller exits 0 on SIGTERM, and nothing is
+/// left of the universe.
+fn end(u: Universe, ctl: Proc, w: Watcher) {
+    drop(w);
+    ctl.sigterm();
+    assert!(ctl.wait(Duration::from_secs(5)).0.success());
     u.finish();
 }
