@@ -128,10 +128,7 @@ fn without_a_controller_the_console_commands_fail_quickly_with_exit_1() {
 
 #[test]
 fn status_while_idle_running_and_in_fault_then_reset_and_plan_from_the_rig_reach_the_goal() {
-    let u = Universe::new("status");
-    let ctl = controller(&u);
-    let w = u.watcher();
-    w.wait_alive();
+    let (u, ctl, w) = start("status");
 
     let idle = status(&u);
     assert_eq!((idle["mode"].as_str(), idle["owner"].is_null()), (Some("IDLE"), true), "{idle}");
@@ -201,10 +198,7 @@ fn status_while_idle_running_and_in_fault_then_reset_and_plan_from_the_rig_reach
 
 #[test]
 fn rig_stop_mid_drive_ends_the_run_and_locks_every_brake_and_is_safe_twice() {
-    let u = Universe::new("stopdrive");
-    let ctl = controller(&u);
-    let w = u.watcher();
-    w.wait_alive();
+    let (u, ctl, w) = start("stopdrive");
     let mut exec = execute(&u, default_plan());
     let pid = exec.0.id();
     wait_driving(&w, pid);
@@ -244,10 +238,7 @@ fn status_of(w: &Watcher) -> State {
 
 #[test]
 fn a_stop_mid_switch_wins_over_the_switch_and_the_setpoints_that_follow() {
-    let u = Universe::new("stopswitch");
-    let ctl = controller(&u);
-    let w = u.watcher();
-    w.wait_alive();
+    let (u, ctl, w) = start("stopswitch");
     let mut exec = execute(&u, default_plan());
     let pid = exec.0.id();
     wait_driving(&w, pid);
@@ -278,10 +269,7 @@ fn a_stop_mid_switch_wins_over_the_switch_and_the_setpoints_that_follow() {
 
 #[test]
 fn a_second_executor_is_refused_and_names_the_owner_and_the_first_run_goes_on() {
-    let u = Universe::new("owner");
-    let ctl = controller(&u);
-    let w = u.watcher();
-    w.wait_alive();
+    let (u, ctl, w) = start("owner");
     let mut first = execute(&u, default_plan());
     let pid = first.0.id();
     wait_driving(&w, pid);
@@ -311,10 +299,7 @@ fn a_second_executor_is_refused_and_names_the_owner_and_the_first_run_goes_on() 
 
 #[test]
 fn execute_replan_goes_on_from_where_a_stop_left_the_rig() {
-    let u = Universe::new("replan");
-    let ctl = controller(&u);
-    let w = u.watcher();
-    w.wait_alive();
+    let (u, ctl, w) = start("replan");
     let mut exec = execute(&u, default_plan());
     let start = wait_driving(&w, exec.0.id()).lengths;
     // Far enough from the plan's start that the rig is clearly not there any more (execute allows 1 mm).
@@ -339,10 +324,7 @@ fn execute_replan_goes_on_from_where_a_stop_left_the_rig() {
 
 #[test]
 fn status_watch_prints_a_line_per_change_and_ends_with_the_controller_or_ctrl_c() {
-    let u = Universe::new("watch");
-    let ctl = controller(&u);
-    let w = u.watcher();
-    w.wait_alive();
+    let (u, ctl, w) = start("watch");
     let watch = u.spawn(&["rig", "status", "--watch"]);
     let interrupted = u.spawn(&["rig", "status", "--watch"]);
     std::thread::sleep(Duration::from_millis(300));
@@ -372,6 +354,15 @@ fn status_watch_prints_a_line_per_change_and_ends_with_the_controller_or_ctrl_c(
     assert!(lines.len() < 100, "{} lines", lines.len());
     drop(w);
     u.finish();
+}
+
+/// A universe with a simulated-rig controller that is up, and a watcher of its state.
+fn start(tag: &str) -> (Universe, Proc, Watcher) {
+    let u = Universe::new(tag);
+    let ctl = controller(&u);
+    let w = u.watcher();
+    w.wait_alive();
+    (u, ctl, w)
 }
 
 /// The end of a test with a controller: the watcher goes, the controller exits 0 on SIGTERM, and nothing is
