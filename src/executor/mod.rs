@@ -458,22 +458,8 @@ impl Executor {
         t_s: f64,
         observer: &mut dyn FnMut(&Progress),
     ) -> Result<f64, ExecutorError> {
-        let since = Instant::now();
-        loop {
-            let state = self.next_checked()?;
-            observer(&Progress { item, t_s, planned: corner, state });
-            if state.goal == corner && state.targets == corner {
-                return Ok(t_s);
-            }
-            if since.elapsed() > self.options.arrival_timeout {
-                let error_m = (0..LEGS).map(|k| (state.targets[k] - corner[k]).abs()).fold(0.0, f64::max);
-                return Err(ExecutorError::NotReached {
-                    waited_ms: since.elapsed().as_millis() as u64,
-                    error_m,
-                });
-            }
-            self.send(CommandKind::Setpoint, corner, None)?;
-        }
+        self.hold(corner, item, t_s, observer, 0.0, |s| s.targets)?;
+        Ok(t_s)
     }
 
     /// Keeps sending `target` until the actuators are there.
@@ -487,17 +473,36 @@ impl Executor {
         if self.latest.mode() == Some(Mode::Idle) {
             return Ok(());
         }
+        let tolerance = self.options.arrival_tolerance;
+        self.hold(target, item, clock, observer, tolerance, |s| s.lengths)
+    }
+
+    /// Keeps sending `target` (one command per state, which feeds the watchdog) until the lengths `of` a
+    /// state are within `tolerance` of it (metres, every leg) and the controller's targets have caught up
+    /// with its goal; [`ExecutorError::NotReached`] after the arrival time-out.
+    fn hold(
+        &mut self,
+        target: [f64; LEGS],
+        item: usize,
+        t_s: f64,
+        observer: &mut dyn FnMut(&Progress),
+        tolerance: f64,
+        of: fn(&State) -> [f64; LEGS],
+    ) -> Result<(), ExecutorError> {
         let since = Instant::now();
         loop {
             let state = self.next_checked()?;
-            observer(&Progress { item, t_s: clock, planned: target, state });
-            let error = (0..LEGS).map(|k| (state.lengths[k] - target[k]).abs()).fold(0.0, f64::max);
-            if error <= self.options.arrival_tolerance && state.targets == state.goal {
+            observer(&Progress { item, t_s, planned: target, state });
+            let lengths = of(&state);
+            let error_m = (0..LEGS).map(|k| (lengths[k] - target[k]).abs()).fold(0.0, f64::max);
+            if error_m <= tolerance && state.targets == state.goal {
                 return Ok(());
             }
             if since.elapsed() > self.options.arrival_timeout {
-                let waited_ms = since.elapsed().as_millis() as u64;
-                return Err(ExecutorError::NotReached { waited_ms, error_m: error });
+                return Err(ExecutorError::NotReached {
+                    waited_ms: since.elapsed().as_millis() as u64,
+                    error_m,
+                });
             }
             self.send(CommandKind::Setpoint, target, None)?;
         }
