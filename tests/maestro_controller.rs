@@ -351,6 +351,96 @@ fn rig_stop_mid_drive_locks_the_card_through_the_safe_sequence_and_ends_the_run(
     rig.stop(controller);
 }
 
+fn pose_of(s: &State) -> rbrps::kinematics::Pose {
+    rbrps::kinematics::Pose::from_array(s.pose)
+}
+
+/// Issue 19 on the card: started with `--pose home` the controller tracks the pose through a plan; after a
+/// Stop mid-drive `plan --from-rig` plans from it and `execute` reaches the goal, the card's bytes keeping
+/// the wire rules throughout.
+#[test]
+fn a_card_started_with_a_pose_reports_it_and_plan_from_the_rig_goes_on_after_a_stop() {
+    let rig = Rig::make("maepose");
+    let controller = rig.controller_with(&["--pose", "home"]);
+    let watcher = rig.u.watcher();
+    let idle = watcher.wait_alive();
+    let model = rbrps::model::RobotModel::builtin();
+    assert!(pose_of(&idle).distance(&model.home, 0.1) < 1e-12, "{idle:?}");
+
+    let plan_path = common::maestro_rig::default_plan();
+    let plan = rbrps::plan::Plan::from_json(&std::fs::read_to_string(plan_path).unwrap()).unwrap();
+    let executor = rig.execute(plan_path);
+    let start = plan.start.lengths;
+    // Well past the first maneuver's via pose, mid-drive.
+    let mut switches = 0;
+    let mut last_pair = idle.pair;
+    watcher.watch(Duration::from_secs(30), |s, _| {
+        switches += usize::from(s.pair != last_pair && s.pair != [0, 0]);
+        last_pair = s.pair;
+        s.mode == 1 && switches >= 2 && (0..4).any(|k| (s.lengths[k] - start[k]).abs() > 5e-3)
+    });
+    let (status, out, err) = rig.u.spawn(&["rig", "stop"]).wait(Duration::from_secs(10));
+    assert!(status.success(), "rig stop: {out} {err}");
+    assert_eq!(executor.wait(Duration::from_secs(5)).0.code(), Some(1));
+    let stopped =
+        *watcher.watch(Duration::from_secs(5), |s, _| s.mode == 0 && s.all_locked()).last().unwrap();
+    // The tracked pose is one the measured lengths close at, and far from home.
+    let pose = pose_of(&stopped);
+    assert!(pose.is_finite(), "the Stop lost the pose: {stopped:?}");
+    let at = rbrps::kinematics::leg_states(&model, &pose).map(|l| l.length);
+    assert!((0..4).all(|k| (at[k] - stopped.lengths[k]).abs() < 1e-9), "{at:?} vs {:?}", stopped.lengths);
+    assert!(pose.distance(&model.home, 0.1) > 1e-3, "the Stop came too early: {stopped:?}");
+
+    // The plan's start was home, the rig is not there: the old plan is refused, a plan from the rig runs.
+    let (status, _, err) = rig.execute(plan_path).wait(Duration::from_secs(10));
+    assert_eq!(status.code(), Some(1), "{err}");
+    let dir = tempfile::tempdir().unwrap();
+    let next = dir.path().join("from-rig.json");
+    let goal = plan.goal.pose.to_array().map(|v| v.to_string()).join(",");
+    let (status, out, err) = rig
+        .u
+        .spawn(&["plan", "--from-rig", "--to", &goal, "--out", next.to_str().unwrap(), "--json"])
+        .wait(Duration::from_secs(60));
+    assert!(status.success(), "plan --from-rig: {out} {err}");
+    let planned: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let from: Vec<f64> =
+        planned["plan"]["start"]["pose"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    assert!((0..6).all(|k| (from[k] - stopped.pose[k]).abs() < 1e-9), "{from:?} vs {:?}", stopped.pose);
+    rig.emu.clear_log();
+    let (status, out, err) = rig.execute(&next).wait(Duration::from_secs(60));
+    assert!(status.success(), "execute: {out} {err}");
+    let done: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(
+        (done["completed"].as_bool(), done["pose_source"].as_str()),
+        (Some(true), Some("controller")),
+        "{done}"
+    );
+    // The card's lengths are whole quarter-µs pulses: the goal within a fraction of a millimetre.
+    assert!(done["pose_error_m"].as_f64().unwrap() < 2e-4, "{done}");
+    let mut monitor = rig.monitor(ENGAGE, SETTLE_MARGIN);
+    monitor.plan = Some(common::maestro_rig::plan_polyline(&next));
+    monitor.assert_clean(&rig.emu.log());
+    drop(watcher);
+    rig.stop(controller);
+}
+
+#[test]
+fn a_start_pose_the_cards_lengths_do_not_fit_is_bad_input() {
+    let rig = Rig::make("maebadpose");
+    let (status, _, err) =
+        rig.controller_with(&["--pose", "0.01,0.01,0.31,0,0,0"]).wait(Duration::from_secs(10));
+    assert_eq!(status.code(), Some(2), "{err}");
+    assert!(err.contains("--pose: leg") && err.contains("on the card, the pose needs"), "{err}");
+    assert_eq!(err.trim().lines().last().map(|l| l.starts_with("error:")), Some(true), "{err}");
+    rig.u.finish();
+    // A universe at a time (they take turns): the card after power-up, its actuator channels off.
+    let off = RigRun::not_driving("maeoffpose", RIG);
+    let (status, _, err) = off.controller_with(&["--pose", "home"]).wait(Duration::from_secs(10));
+    assert_eq!(status.code(), Some(2), "{err}");
+    assert!(err.contains("not known at start-up"), "{err}");
+    off.u.finish();
+}
+
 #[test]
 fn a_leg_with_declared_feedback_reports_its_potentiometer_as_the_measured_length() {
     let rig = Rig::make("maefeedback");

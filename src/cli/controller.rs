@@ -2,6 +2,7 @@
 //! options every rig command shares.
 
 use super::maestro;
+use super::maneuver::reachable_pose;
 use super::output::{emit, note};
 use super::{Cli, CliResult, Failure};
 use anyhow::anyhow;
@@ -72,6 +73,12 @@ pub struct ControllerArgs {
     /// CAP_IPC_LOCK), and hold the CPUs' wake-up latency at zero (/dev/cpu_dma_latency, root) while it runs.
     #[arg(long, value_name = "PRIORITY")]
     pub rt_priority: Option<i32>,
+    /// Where the platform stands at start-up, every brake locked: `home` or x,y,z,roll,pitch,yaw (m, rad).
+    /// The simulated rig starts there (default home). The servo card measures only leg lengths: the
+    /// controller tracks the pose from this one (the card's lengths must agree within 1 mm) and reports it
+    /// (`rbrps rig status`, `plan --from-rig`); without it the card's pose is unknown.
+    #[arg(long, value_name = "POSE", allow_hyphen_values = true)]
+    pub pose: Option<String>,
     /// Stop after this many cycles (benchmarks).
     #[arg(long, hide = true)]
     pub max_cycles: Option<u64>,
@@ -125,6 +132,11 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &ControllerArgs) -> CliResult {
         record_periods: false,
     };
     options.ipc.config().map_err(Failure::input)?;
+    let start = match args.pose.as_deref().map(str::trim) {
+        None => None,
+        Some("home") => Some(model.home),
+        Some(text) => Some(reachable_pose(model, "--pose", text)?),
+    };
     refuse_second_controller(&options.ipc)?;
     // Held until the controller ends: the zero wake-up latency request lasts while the file is open.
     let mut _wakeup_latency = None;
@@ -138,11 +150,12 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &ControllerArgs) -> CliResult {
     }
     match &args.port {
         Some(port) => {
-            let (mut rig, safety) = maestro::open(port, args, safety)?;
+            let (rig, safety) = maestro::open(port, args, safety)?;
+            let mut rig = maestro::tracked(rig, model, start)?;
             run_loop(cli, &mut rig, safety, &options, &format!("Maestro on {}", port.display()), args)
         }
         None => {
-            let mut rig = SimRig::new(model, SimOptions::default());
+            let mut rig = SimRig::at(model, &start.unwrap_or(model.home), SimOptions::default());
             run_loop(cli, &mut rig, safety, &options, "simulated", args)
         }
     }

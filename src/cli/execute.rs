@@ -30,6 +30,8 @@ use std::time::{Duration, Instant};
 
 /// Largest difference, metres, between the measured lengths and the plan's start lengths.
 const START_MISMATCH: f64 = 1e-3;
+/// Largest rotation, radians, between the pose the rig reports and the plan's start pose.
+const START_TURN: f64 = 1e-3;
 
 #[derive(Debug, clap::Args)]
 pub struct ExecuteArgs {
@@ -266,7 +268,7 @@ fn connect(options: ExecutorOptions) -> Result<Executor, Failure> {
 fn check_at_start(state: &State, plan: &Plan) -> Result<(), Failure> {
     let off = (0..4).map(|k| (state.lengths[k] - plan.start.lengths[k]).abs()).fold(0.0, f64::max);
     if off <= START_MISMATCH {
-        return Ok(());
+        return check_pose_at_start(state, plan);
     }
     let hint = if state.pose.iter().all(|v| v.is_finite()) {
         format!("; plan from the rig's pose: rbrps plan --from {}", list(&state.pose, 5).replace(' ', ""))
@@ -280,12 +282,34 @@ fn check_at_start(state: &State, plan: &Plan) -> Result<(), Failure> {
     )))
 }
 
+/// The same lengths fit a 2-D family of poses (the locked legs' plane angles): where the rig knows its pose,
+/// that must be the plan's start too, or the plan's drives would move the platform elsewhere.
+fn check_pose_at_start(state: &State, plan: &Plan) -> Result<(), Failure> {
+    let pose = Pose::from_array(state.pose);
+    if !pose.is_finite() {
+        return Ok(());
+    }
+    let (moved, turned) =
+        ((pose.translation - plan.start.pose.translation).norm(), pose.angle_to(&plan.start.pose));
+    if moved <= START_MISMATCH && turned <= START_TURN {
+        return Ok(());
+    }
+    Err(Failure::task(anyhow!(
+        "the rig is not at the plan's start: its leg lengths are, but its pose is {:.2} mm and {:.3}° away \
+         (the same lengths, other plane angles of the locked legs); plan from the rig's pose: rbrps plan \
+         --from-rig, or rbrps execute --replan",
+        moved * 1e3,
+        turned.to_degrees()
+    )))
+}
+
 /// The plan again, from the pose the rig reports to the old plan's goal, by the old plan's objective.
 fn replan(model: &RobotModel, state: &State, old: &Plan) -> Result<Plan, Failure> {
     if !state.pose.iter().all(|v| v.is_finite()) {
         return Err(Failure::task(anyhow!(
-            "--replan: the rig does not report its pose (a servo card measures only the leg lengths {} m): \
-             plan with `rbrps plan --from POSE --to {}`",
+            "--replan: the rig does not report its pose (a servo card measures only the leg lengths {} m; its \
+             controller tracks the pose when started with --pose, until a rig fault): plan with `rbrps plan \
+             --from POSE --to {}`",
             list(&state.lengths, 4),
             list(&old.goal.pose.to_array(), 5).replace(' ', "")
         )));

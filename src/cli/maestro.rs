@@ -2,14 +2,20 @@
 //! [`MaestroRig`] and the safety limits that fit both the model and the calibration.
 
 use super::controller::ControllerArgs;
-use super::output::note;
+use super::output::{list, note};
 use super::{CliResult, Failure};
 use anyhow::anyhow;
 use rbrps::controller::SafetyConfig;
+use rbrps::kinematics::{Pose, leg_states};
+use rbrps::model::RobotModel;
 use rbrps::rig::maestro::{ActuatorHold, Maestro, MaestroRig, RigFile, StartupReport, safety_within};
+use rbrps::rig::tracked::Tracked;
 use std::path::Path;
 
-type SerialRig = MaestroRig<Box<dyn serialport::SerialPort>>;
+/// How far the card's lengths at start-up may be from those of the stated start pose, metres.
+const STARTUP_MISMATCH: f64 = 1e-3;
+
+pub type SerialRig = MaestroRig<Box<dyn serialport::SerialPort>>;
 
 /// Loads the rig file, opens the port and starts the card: every failure here is exit 2 with its reason.
 pub fn open(
@@ -53,6 +59,38 @@ fn check_card_timeout(file: &RigFile, rate_hz: f64) -> CliResult {
         return Err(Failure::input(anyhow!(msg)));
     }
     Ok(())
+}
+
+/// The card's rig with its pose tracked from `start` (`--pose`), which must agree with the lengths the card
+/// knows at start-up: a pose stated wrongly would be tracked wrongly.
+pub fn tracked(
+    rig: SerialRig,
+    model: &RobotModel,
+    start: Option<Pose>,
+) -> Result<Tracked<SerialRig>, Failure> {
+    if let Some(pose) = &start {
+        let needed = leg_states(model, pose).map(|l| l.length);
+        for (k, known) in rig.known_lengths().into_iter().enumerate() {
+            let Some(length) = known else {
+                return Err(Failure::input(anyhow!(
+                    "--pose: leg {}'s length is not known at start-up (the card was not driving it): start \
+                     the controller without --pose, or have the card hold its actuators at start-up",
+                    k + 1
+                )));
+            };
+            if (length - needed[k]).abs() > STARTUP_MISMATCH {
+                return Err(Failure::input(anyhow!(
+                    "--pose: leg {} is {length:.4} m on the card, the pose needs {:.4} m: give the pose the \
+                     platform stands at (the lengths differ by more than {} mm)",
+                    k + 1,
+                    needed[k],
+                    STARTUP_MISMATCH * 1e3
+                )));
+            }
+        }
+        note(format_args!("controller: tracking the pose from {}", list(&pose.to_array(), 4)));
+    }
+    Ok(Tracked::new(rig, model, start))
 }
 
 fn describe(report: &StartupReport) {

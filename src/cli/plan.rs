@@ -211,13 +211,15 @@ fn poses(model: &RobotModel, args: &PlanArgs) -> Result<(Pose, Pose), Failure> {
 }
 
 /// The pose the rig reports, checked like `--from`. The simulated rig tracks it; a servo card has no pose
-/// sensor (the lengths alone leave the locked legs' phi open), so there the operator gives `--from`.
+/// sensor (the lengths alone leave the locked legs' phi open): its controller tracks the pose from the one
+/// it was started with (`--pose`) until a rig fault, and otherwise the operator gives `--from`.
 pub fn rig_pose(model: &RobotModel, link: &super::controller::LinkArgs) -> Result<Pose, Failure> {
     let state = super::rig::Console::connect(link)?.state();
     if !state.pose.iter().all(|v| v.is_finite()) {
         return Err(Failure::task(anyhow!(
-            "rig '{}' does not report its pose (a servo card measures only the leg lengths {} m): give the \
-             start with --from POSE",
+            "rig '{}' does not report its pose (a servo card measures only the leg lengths {} m; its \
+             controller tracks the pose when started with --pose, until a rig fault): give the start with \
+             --from POSE",
             link.rig_name,
             list(&state.lengths, 4)
         )));

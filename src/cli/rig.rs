@@ -376,9 +376,11 @@ fn status_text(j: &StatusJson) -> String {
     let flags = |f: &[bool; 4]| f.iter().map(|&b| if b { "1" } else { "0" }).collect::<Vec<_>>().join(" ");
     let pair = j.pair.map_or("no pair locked".into(), |p| format!("locked pair {},{}", p[0], p[1]));
     let owner = j.owner.as_ref().map_or("no owner".into(), |o| format!("owned by {}", o.who));
-    let pose = j.pose.map_or("unknown (this rig reports no pose; see `rbrps plan --from-rig`)".into(), |p| {
-        list(&p, 5).replace(' ', "")
-    });
+    let pose = j.pose.map_or(
+        "unknown (a servo card's controller knows it only when started with --pose, until a rig fault)"
+            .into(),
+        |p| list(&p, 5).replace(' ', ""),
+    );
     let faults = if j.faults.is_empty() {
         "none".into()
     } else {

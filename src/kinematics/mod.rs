@@ -1,5 +1,5 @@
 //! Kinematics of the 4-RbRPS robot: poses, the inverse position analysis (paper §II-A), joint-limit and
-//! collision checks, forward kinematics (the local tracker and every assembly mode) and the singularity
+//! collision checks, forward kinematics (the local tracker, pose tracking through a motion, and every assembly mode) and the singularity
 //! measures (paper §II-B, SPEC §2).
 //!
 //! Pure geometry on a [`RobotModel`](crate::model::RobotModel): no I/O, no command line, no viewer.
@@ -12,6 +12,7 @@ mod lines;
 mod load;
 mod pair;
 mod singularity;
+mod track;
 
 pub use assembly::{
     AssemblyMode, DEFAULT_SAMPLES, MAX_MODES, assembly_modes, assembly_modes_with, closure_at,
@@ -27,3 +28,4 @@ pub use pair::{LockedPair, ParsePairError};
 pub use crate::geometry::{Pose, wrap_angle};
 pub use load::check_home_closes;
 pub use singularity::{Singularity, k_parameters, objective_n, singularity};
+pub use track::PoseTracker;

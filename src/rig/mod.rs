@@ -1,10 +1,12 @@
 //! Rigs: what the controller drives. A [`Rig`] reads the actuators and brakes and takes the controller's
 //! [`RigOutput`]; the safety rules live in [`crate::controller`], not here. [`sim`] is the simulated rig;
 //! [`maestro`] holds the Pololu Maestro servo card's wire format, rig file and serial driver (it knows wire
-//! formats, channel maps and calibrations, not the safety policy).
+//! formats, channel maps and calibrations, not the safety policy); [`tracked`] adds a pose to a rig that
+//! measures only lengths.
 
 pub mod maestro;
 pub mod sim;
+pub mod tracked;
 
 pub use crate::controller::{RigOutput, RigReading};
 

@@ -1,6 +1,6 @@
 //! The simulated rig: four actuators that move towards their targets at the model's speed limit, four
 //! fail-safe brakes with engage and release delays, and the platform pose found by forward-kinematics
-//! tracking of the locked pair (`Closure::solve_near` from the previous pose), so the released legs' `phi`
+//! tracking of the locked pair ([`PoseTracker`]: `Closure::solve_near` from the previous pose), so the released legs' `phi`
 //! follow the platform as on the real robot.
 //!
 //! It checks the physics the controller must respect: actuators that move while the structure is rigid
@@ -8,7 +8,7 @@
 //! [`RigError::Tracking`]. Both latch: a real rig in that state needs a person.
 
 use super::{Rig, RigError, RigOutput, RigReading};
-use crate::kinematics::{Closure, LockedPair, NewtonOptions, Pose, leg_states};
+use crate::kinematics::{LockedPair, Pose, PoseTracker, leg_states};
 use crate::model::{LEGS, RobotModel};
 use std::time::Duration;
 
@@ -43,8 +43,7 @@ pub struct SimRig {
     release_cmd: [bool; LEGS],
     changed_at: [Duration; LEGS],
     engaged: [bool; LEGS],
-    pose: Pose,
-    phi: [f64; LEGS],
+    tracker: PoseTracker,
     last: Option<Duration>,
     broken: Option<RigError>,
 }
@@ -52,8 +51,13 @@ pub struct SimRig {
 impl SimRig {
     /// The robot at its home pose, every brake engaged.
     pub fn new(model: &RobotModel, options: SimOptions) -> Self {
-        let legs = leg_states(model, &model.home);
-        let lengths = legs.map(|l| l.length);
+        Self::at(model, &model.home, options)
+    }
+
+    /// The robot at `pose` (its legs' `phi` from the geometry there), every brake engaged. The pose is the
+    /// caller's to check for reach.
+    pub fn at(model: &RobotModel, pose: &Pose, options: SimOptions) -> Self {
+        let lengths = leg_states(model, pose).map(|l| l.length);
         Self {
             model: model.clone(),
             options,
@@ -62,16 +66,15 @@ impl SimRig {
             release_cmd: [false; LEGS],
             changed_at: [Duration::ZERO; LEGS],
             engaged: [true; LEGS],
-            pose: model.home,
-            phi: legs.map(|l| l.phi),
+            tracker: PoseTracker::new(model, pose),
             last: None,
             broken: None,
         }
     }
 
-    /// The platform pose as last tracked (home while `track_pose` is off).
+    /// The platform pose as last tracked (the start pose while `track_pose` is off).
     pub fn pose(&self) -> Pose {
-        self.pose
+        self.tracker.pose()
     }
 
     fn update_brakes(&mut self, now: Duration) {
@@ -106,16 +109,7 @@ impl SimRig {
     }
 
     fn track(&mut self, pair: LockedPair, lengths: [f64; LEGS]) -> Result<(), RigError> {
-        let [i, j] = pair.locked();
-        let closure = Closure { pair, phi: [self.phi[i], self.phi[j]], lengths };
-        let solution = closure
-            .solve_near(&self.model, &self.pose, &NewtonOptions::default())
-            .map_err(|failure| RigError::Tracking { failure })?;
-        self.pose = solution.pose;
-        let legs = leg_states(&self.model, &self.pose);
-        for k in pair.released() {
-            self.phi[k] = legs[k].phi;
-        }
+        self.tracker.follow(&self.model, pair, lengths).map_err(|failure| RigError::Tracking { failure })?;
         Ok(())
     }
 }
@@ -132,7 +126,7 @@ impl Rig for SimRig {
             self.broken = Some(e.clone());
             return Err(e);
         }
-        let pose = self.options.track_pose.then(|| self.pose.to_array());
+        let pose = self.options.track_pose.then(|| self.tracker.pose().to_array());
         Ok(RigReading { lengths: self.lengths, engaged: self.engaged, pose, settling: false, device: None })
     }
 

@@ -144,6 +144,13 @@ impl<P: Port> MaestroRig<P> {
         &self.file
     }
 
+    /// Each leg's length as the rig knows it now: measured (feedback), at the pulse the card holds, or `None`
+    /// where nothing says (a channel that was off at start-up and has had no target since).
+    pub fn known_lengths(&self) -> [Option<f64>; LEGS] {
+        let lengths = self.lengths();
+        std::array::from_fn(|k| (self.feedback[k].is_some() || !self.legs[k].unknown).then_some(lengths[k]))
+    }
+
     /// Whether the card's replies are trusted (the driver's link state).
     pub fn in_step(&self) -> bool {
         self.card.in_step()
