@@ -7,7 +7,7 @@ mod common;
 
 use common::procs::Universe;
 use common::rrd::{Engine, archetypes, assert_has, check_loops, load, rows, with_store};
-use rerun::dataframe::TimelineName;
+use rerun::TimelineName;
 use std::collections::BTreeSet;
 use std::path::Path;
 use std::process::Command;
@@ -429,32 +429,33 @@ fn a_fault_on_the_servo_card_shows_in_the_execution_recording() {
 }
 
 /// The value range every map of a sweep shares, as the viewer reads it on each slice (the range is logged
-/// once, static, after the slices were streamed one at a time).
+/// once, static, after the slices were streamed one at a time): a latest-at query of the viewer's query
+/// cache at every slice the image was logged on.
 fn depth_ranges(engine: &Engine, entity: &str) -> Vec<[f64; 2]> {
-    use rerun::Loggable as _;
-    use rerun::external::arrow::array::{Array as _, ListArray};
-    use rerun::external::re_chunk_store::ColumnDescriptor;
-    let query = rerun::dataframe::QueryExpression {
-        filtered_index: Some(TimelineName::from("slice")),
-        view_contents: Some([(entity.into(), None)].into_iter().collect()),
-        ..Default::default()
-    };
-    let mut handle = engine.query(query);
-    let column = handle
-        .selected_contents()
-        .iter()
-        .position(|(_, d)| {
-            matches!(d, ColumnDescriptor::Component(c) if c.component.as_str() == "DepthImage:depth_range")
+    use rerun::external::re_entity_db::external::re_chunk_store::{LatestAtQuery, TimeInt};
+    let range = rerun::DepthImage::descriptor_depth_range().component;
+    let buffer = rerun::DepthImage::descriptor_buffer().component;
+    let timeline = TimelineName::from("slice");
+    let slices: BTreeSet<i64> = with_store(engine, |store| {
+        store
+            .iter_physical_chunks()
+            .filter(|c| c.entity_path().to_string() == entity)
+            .flat_map(|c| {
+                c.iter_component_indices(timeline, buffer).map(|(t, _)| t.as_i64()).collect::<Vec<_>>()
+            })
+            .collect()
+    });
+    slices
+        .into_iter()
+        .map(|t| {
+            let query = LatestAtQuery::new(timeline, TimeInt::new_temporal(t));
+            let results = engine.latest_at(&query, &entity.into(), [range]);
+            let value: rerun::components::ValueRange = results
+                .component_mono(range)
+                .unwrap_or_else(|| panic!("no depth range on slice {t} of {entity}"));
+            value.0.0
         })
-        .unwrap_or_else(|| panic!("no depth range logged on {entity}"));
-    let mut out = Vec::new();
-    while let Some(row) = handle.next_row() {
-        let list = row[column].as_any().downcast_ref::<ListArray>().expect("a list column");
-        assert!(!list.is_null(0), "no depth range on a slice of {entity}");
-        let ranges = rerun::components::ValueRange::from_arrow(&list.value(0)).unwrap();
-        out.push(ranges[0].0.0);
-    }
-    out
+        .collect()
 }
 
 #[test]

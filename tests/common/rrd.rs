@@ -1,50 +1,77 @@
-//! Reading recordings back with Rerun's own reader (the pinned 0.36.3 `dataframe` query engine and its chunk
-//! store): entity paths and archetypes, rows per timeline, component values, and the robot's joints composed
-//! into link poses.
+//! Reading recordings back with Rerun's own reader: the pinned 0.36.3 viewer's store (`re_entity_db`'s
+//! `StoreBundle` decodes the file into an `EntityDb` per store, as the viewer loads a file; its chunk store
+//! and latest-at query cache are what the views draw from): entity paths and archetypes, rows per timeline,
+//! component values, and the robot's joints composed into link poses.
+//!
+//! Not Rerun's `dataframe` feature: the SDK rbrps ships already holds this reader, so the tests build no
+//! second configuration of Rerun's crates.
 
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use rbrps::kinematics::Pose;
 use rbrps::model::{BUILTIN_URDF, RobotModel};
-use rerun::dataframe::{ChunkStoreConfig, QueryEngine, QueryExpression, StorageEngine, TimelineName};
-use rerun::external::re_chunk_store::ChunkStore;
-use rerun::{Component, ComponentDescriptor};
+use rerun::external::re_entity_db::external::re_chunk_store::ChunkStore;
+use rerun::external::re_entity_db::{EntityDb, LogSource, StoreBundle};
+use rerun::{Component, ComponentDescriptor, TimelineName};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
-pub type Engine = QueryEngine<StorageEngine>;
+pub type Engine = EntityDb;
+
+/// Every store of an `.rrd` file, decoded as the viewer decodes a file it opens.
+fn bundle(path: &Path) -> StoreBundle {
+    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    StoreBundle::from_rrd(std::io::BufReader::new(file), &LogSource::File { path: path.to_owned() })
+        .expect("Rerun 0.36.3 reads the file")
+}
+
+/// The store of the file's recording (or of its blueprint).
+fn store_of(path: &Path, recording: bool) -> (Engine, StoreBundle) {
+    let mut stores = bundle(path);
+    let id = stores
+        .entity_dbs()
+        .find(|db| db.store_id().is_recording() == recording)
+        .unwrap_or_else(|| panic!("no {} store", if recording { "recording" } else { "blueprint" }))
+        .store_id()
+        .clone();
+    (stores.remove(&id).expect("the store just found"), stores)
+}
 
 /// The recording store of an `.rrd` file, and whether a blueprint came with it.
 pub fn load(path: &Path) -> (Engine, bool) {
-    let stores = QueryEngine::from_rrd_filepath(&ChunkStoreConfig::DEFAULT, path)
-        .expect("Rerun 0.36.3 reads the file");
-    let blueprint = stores.keys().any(|id| !id.is_recording());
-    let (_, engine) = stores.into_iter().find(|(id, _)| id.is_recording()).expect("a recording store");
+    let (engine, rest) = store_of(path, true);
+    let blueprint = rest.entity_dbs().any(|db| !db.store_id().is_recording());
     (engine, blueprint)
 }
 
 /// Entity path → the archetypes logged on it (short names, e.g. `Cylinders3D`).
 pub fn archetypes(engine: &Engine) -> BTreeMap<String, BTreeSet<String>> {
     let mut out: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
-    for c in engine.schema().components {
-        let arch = c.archetype.map(|a| a.short_name().to_string()).unwrap_or_default();
-        out.entry(c.entity_path.to_string()).or_default().insert(arch);
-    }
+    with_store(engine, |store| {
+        for c in store.schema().chunk_column_descriptors().components {
+            let arch = c.archetype.map(|a| a.short_name().to_string()).unwrap_or_default();
+            out.entry(c.entity_path.to_string()).or_default().insert(arch);
+        }
+    });
     out
 }
 
 pub fn with_store<R>(engine: &Engine, f: impl FnOnce(&ChunkStore) -> R) -> R {
-    use rerun::dataframe::external::re_query::StorageEngineLike as _;
-    engine.engine.with(|store, _| f(store))
+    f(engine.storage_engine().store())
 }
 
-/// Rows of `entity` on `timeline`.
+/// Rows of `entity` on `timeline`: the distinct times it has data at (a dataframe query's rows on that
+/// index).
 pub fn rows(engine: &Engine, timeline: &'static str, entity: &str) -> u64 {
-    let query = QueryExpression {
-        filtered_index: Some(TimelineName::from(timeline)),
-        view_contents: Some([(entity.into(), None)].into_iter().collect()),
-        ..Default::default()
-    };
-    engine.query(query).num_rows()
+    let timeline = TimelineName::from(timeline);
+    with_store(engine, |store| {
+        let mut times = BTreeSet::new();
+        for c in store.iter_physical_chunks().filter(|c| c.entity_path().to_string() == entity) {
+            if let Some(column) = c.timelines().get(&timeline) {
+                times.extend(column.times_raw().iter().copied());
+            }
+        }
+        times.len() as u64
+    })
 }
 
 pub fn assert_has(map: &BTreeMap<String, BTreeSet<String>>, entity: &str, archetype: &str) {
@@ -164,9 +191,7 @@ pub fn positions(engine: &Engine, entity: &str, timeline: &'static str) -> BTree
 /// lines `+ /path` or `- /path`).
 pub fn blueprint_queries(path: &Path) -> Vec<String> {
     use rerun::external::re_sdk_types::blueprint::{archetypes::ViewContents, components::QueryExpression};
-    let stores = QueryEngine::from_rrd_filepath(&ChunkStoreConfig::DEFAULT, path)
-        .expect("Rerun 0.36.3 reads the file");
-    let (_, engine) = stores.into_iter().find(|(id, _)| !id.is_recording()).expect("a blueprint store");
+    let (engine, _) = store_of(path, false);
     let component = ViewContents::descriptor_query().component;
     with_store(&engine, |store| {
         store
