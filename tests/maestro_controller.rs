@@ -399,7 +399,18 @@ fn a_card_started_with_a_pose_reports_it_and_plan_from_the_rig_goes_on_after_a_s
     let goal = plan.goal.pose.to_array().map(|v| v.to_string()).join(",");
     let (status, out, err) = rig
         .u
-        .spawn(&["plan", "--from-rig", "--to", &goal, "--out", next.to_str().unwrap(), "--json"])
+        // A small roadmap: the direct maneuver is always a candidate, and the test is about the start.
+        .spawn(&[
+            "plan",
+            "--from-rig",
+            "--to",
+            &goal,
+            "--samples",
+            "60",
+            "--out",
+            next.to_str().unwrap(),
+            "--json",
+        ])
         .wait(Duration::from_secs(60));
     assert!(status.success(), "plan --from-rig: {out} {err}");
     let planned: serde_json::Value = serde_json::from_str(&out).unwrap();

@@ -356,6 +356,42 @@ fn status_watch_prints_a_line_per_change_and_ends_with_the_controller_or_ctrl_c(
     u.finish();
 }
 
+/// The home lengths with legs 1 and 2 in other planes: the same four lengths, another pose.
+fn home_lengths_other_pose() -> rbrps::kinematics::Pose {
+    use rbrps::kinematics::{Closure, LockedPair, NewtonOptions, leg_states};
+    let model = rbrps::model::RobotModel::builtin();
+    let legs = leg_states(&model, &model.home);
+    let closure = Closure {
+        pair: LockedPair::new(0, 1).unwrap(),
+        phi: [legs[0].phi + 0.02, legs[1].phi - 0.02],
+        lengths: legs.map(|l| l.length),
+    };
+    closure.solve_near(&model, &model.home, &NewtonOptions::default()).expect("a pose nearby").pose
+}
+
+#[test]
+fn a_rig_at_the_plans_start_lengths_but_another_pose_is_refused() {
+    let other = home_lengths_other_pose();
+    let text = other.to_array().map(|v| v.to_string()).join(",");
+    let u = Universe::new("otherpose");
+    let ctl = u.spawn(&["controller", "--sim", "--pose", &text, "--json"]);
+    let w = u.watcher();
+    let s = w.wait_alive();
+    let moved = (rbrps::kinematics::Pose::from_array(s.pose).translation - other.translation).norm();
+    assert!(moved < 1e-12, "the simulated rig did not start at --pose: {s:?}");
+    let model = rbrps::model::RobotModel::builtin();
+    let home = rbrps::kinematics::leg_states(&model, &model.home).map(|l| l.length);
+    assert!((0..4).all(|k| (s.lengths[k] - home[k]).abs() < 1e-9), "not the home lengths: {s:?}");
+    assert!(other.distance(&model.home, 0.1) > 1e-3, "no other pose: no test");
+    // The plan starts at home: the lengths agree, the pose does not.
+    let (st, out, err, _) = run(&u, &["execute", default_plan().to_str().unwrap()]);
+    assert_eq!(st.code(), Some(1), "{out} {err}");
+    assert!(err.contains("its leg lengths are, but its pose is"), "{err}");
+    let after = status_of(&w);
+    assert!(after.mode == 0 && after.all_locked() && after.heartbeat > s.heartbeat, "{after:?}");
+    end(u, ctl, w);
+}
+
 /// A universe with a simulated-rig controller that is up, and a watcher of its state.
 fn start(tag: &str) -> (Universe, Proc, Watcher) {
     let u = Universe::new(tag);
