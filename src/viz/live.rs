@@ -16,7 +16,7 @@
 use super::robot::log_sample;
 use super::series::style;
 use super::{TIME, UrdfScene, VizError, colors};
-use crate::kinematics::{Closure, LockedPair, NewtonOptions, Pose, leg_states};
+use crate::kinematics::{LockedPair, Pose, PoseTracker};
 use crate::model::{LEGS, RobotModel};
 use crate::plan::playback::{Sample, sample_at};
 use rerun::{RecordingStream, Scalars, TextLog, TextLogLevel};
@@ -59,7 +59,7 @@ pub struct LiveLog {
     model: RobotModel,
     scene: UrdfScene,
     paths: [LegPaths; LEGS],
-    pose: Pose,
+    tracker: PoseTracker,
     mode: Option<u32>,
     faults: u32,
     /// When the robot was last drawn, and with which brakes locked.
@@ -94,7 +94,8 @@ impl LiveLog {
             colors::ROUTE,
             2.0,
         )?;
-        Ok(Self { model: model.clone(), scene, paths, pose: start, mode: None, faults: 0, robot_at: None })
+        let tracker = PoseTracker::new(model, &start);
+        Ok(Self { model: model.clone(), scene, paths, tracker, mode: None, faults: 0, robot_at: None })
     }
 
     /// Logs one observation.
@@ -115,7 +116,7 @@ impl LiveLog {
         let locked = obs.released.map(|r| !r);
         if self.robot_at.is_none_or(|(t, l)| obs.t_s - t >= 1.0 / ROBOT_RATE_HZ || l != locked) {
             self.robot_at = Some((obs.t_s, locked));
-            let sample: Sample = sample_at(&self.model, obs.t_s, &self.pose, obs.pair);
+            let sample: Sample = sample_at(&self.model, obs.t_s, &self.tracker.pose(), obs.pair);
             log_sample(rec, &self.model, &self.scene, &sample, locked)?;
         }
         Ok(())
@@ -144,17 +145,14 @@ impl LiveLog {
         Ok(())
     }
 
-    /// The pose at the measured lengths: the rig's if it has one, else tracked from the previous pose.
+    /// The pose at the measured lengths: the rig's if it has one, else tracked from the previous pose (a
+    /// reading the tracker cannot follow leaves the last pose drawn).
     fn track(&mut self, obs: &Observation) {
         if let Some(p) = obs.pose {
-            self.pose = p;
+            self.tracker = PoseTracker::new(&self.model, &p);
             return;
         }
         let (Some(pair), true) = (obs.pair, obs.measured.iter().all(|l| l.is_finite())) else { return };
-        let legs = leg_states(&self.model, &self.pose);
-        let closure = Closure { pair, phi: pair.locked().map(|k| legs[k].phi), lengths: obs.measured };
-        if let Ok(s) = closure.solve_near(&self.model, &self.pose, &NewtonOptions::default()) {
-            self.pose = s.pose;
-        }
+        let _ = self.tracker.follow(&self.model, pair, obs.measured);
     }
 }
