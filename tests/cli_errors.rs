@@ -77,6 +77,16 @@ fn a_pose_out_of_reach() {
         &["plan", "--from", "0.2,0,0.3,0,0,0", "--samples", "2"],
         &["--from: the pose is out of reach"],
     );
+    // The controller's start pose, before it opens any service or port.
+    let link = ["--rig-name", "cli-errors-pose", "--ipc-prefix", "rbrps_cli_errors_pose_"];
+    bad_input(
+        &[&["controller", "--sim", "--pose", "0,0,0.45,0,0,0"], &link[..]].concat(),
+        &["--pose: the pose is out of reach"],
+    );
+    bad_input(
+        &[&["controller", "--sim", "--pose", "hom"], &link[..]].concat(),
+        &["--pose: expected 6", "got 1"],
+    );
 }
 
 #[test]

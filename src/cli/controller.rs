@@ -134,7 +134,7 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &ControllerArgs) -> CliResult {
     options.ipc.config().map_err(Failure::input)?;
     let start = match args.pose.as_deref().map(str::trim) {
         None => None,
-        Some("home") => Some(model.home),
+        Some(text) if text.eq_ignore_ascii_case("home") => Some(model.home),
         Some(text) => Some(reachable_pose(model, "--pose", text)?),
     };
     refuse_second_controller(&options.ipc)?;
