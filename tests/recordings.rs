@@ -1,4 +1,4 @@
-//! Recordings read back with Rerun's own reader (the pinned 0.36.3 `dataframe` query engine): a file that
+//! Recordings read back with Rerun's own reader (the pinned 0.36.3 viewer's store, `re_entity_db`): a file that
 //! this Rerun cannot decode fails here. Each test runs the `rbrps` binary with `--record` into a temporary
 //! directory and checks the entity paths, the archetypes logged on them, and the timelines. The robot's
 //! URDF layout, its joints and the roadmap's styling are checked in `recordings_urdf.rs`.
