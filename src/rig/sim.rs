@@ -1,7 +1,7 @@
 //! The simulated rig: four actuators that move towards their targets at the model's speed limit, four
 //! fail-safe brakes with engage and release delays, and the platform pose found by forward-kinematics
-//! tracking of the locked pair ([`PoseTracker`]: `Closure::solve_near` from the previous pose), so the released legs' `phi`
-//! follow the platform as on the real robot.
+//! tracking of the locked pair ([`PoseTracker`]: `Closure::solve_near` from the previous pose), so the
+//! released legs' `phi` follow the platform as on the real robot.
 //!
 //! It checks the physics the controller must respect: actuators that move while the structure is rigid
 //! (not exactly two brakes free) are reported as [`RigError::Jammed`]; a lost pose as
