@@ -332,12 +332,7 @@ impl Controller {
     /// Everything the state message reports, now.
     pub fn status(&self) -> Status {
         let c = self.counters;
-        let pair = if self.output.released_count() == 2 {
-            let free: Vec<usize> = (0..LEGS).filter(|&k| self.output.release[k]).collect();
-            LockedPair::new(free[0], free[1]).map(LockedPair::complement)
-        } else {
-            None
-        };
+        let pair = LockedPair::of_free(self.output.release);
         Status {
             mode: self.mode(),
             faults: self.faults,

@@ -26,6 +26,16 @@ impl LockedPair {
         (a != b && a < 4 && b < 4).then(|| Self { i: a.min(b), j: a.max(b) })
     }
 
+    /// The pair that holds when exactly two legs are free (`free[k]`: leg `k`'s joint released); `None`
+    /// when not exactly two are (the structure is rigid, or has too many degrees of freedom).
+    pub fn of_free(free: [bool; 4]) -> Option<Self> {
+        if free.iter().filter(|&&f| f).count() != 2 {
+            return None;
+        }
+        let mut held = (0..4).filter(|&k| !free[k]);
+        Self::new(held.next()?, held.next()?)
+    }
+
     /// The locked legs, 0-based, `i < j`: the paper's legs 1 and 2.
     pub fn locked(self) -> [usize; 2] {
         [self.i, self.j]
@@ -94,5 +104,22 @@ impl FromStr for LockedPair {
             return Err(err());
         }
         Self::new(a - 1, b - 1).ok_or_else(err)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn of_free_names_the_held_pair_exactly_when_two_legs_are_free() {
+        for bits in 0u8..16 {
+            let free: [bool; 4] = std::array::from_fn(|k| bits & (1 << k) != 0);
+            let pair = LockedPair::of_free(free);
+            assert_eq!(pair.is_some(), bits.count_ones() == 2, "{free:?}");
+            if let Some(p) = pair {
+                assert!((0..4).all(|k| p.is_locked(k) != free[k]), "{free:?} gave {p}");
+            }
+        }
     }
 }

@@ -96,12 +96,10 @@ impl SimRig {
         if next == self.lengths {
             return Ok(());
         }
-        let free: Vec<usize> = (0..LEGS).filter(|&k| !self.engaged[k]).collect();
-        if free.len() != 2 {
-            return Err(RigError::Jammed { engaged: LEGS - free.len() });
-        }
+        let Some(pair) = LockedPair::of_free(self.engaged.map(|e| !e)) else {
+            return Err(RigError::Jammed { engaged: self.engaged.iter().filter(|&&e| e).count() });
+        };
         if self.options.track_pose {
-            let pair = LockedPair::new(free[0], free[1]).expect("two distinct legs").complement();
             self.track(pair, next)?;
         }
         self.lengths = next;

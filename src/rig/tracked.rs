@@ -63,11 +63,6 @@ impl<R: Rig> Tracked<R> {
         Self { rig, model: model.clone(), tracker, at: None, lost: None }
     }
 
-    /// The rig inside.
-    pub fn inner(&self) -> &R {
-        &self.rig
-    }
-
     /// The pose as last tracked, if it is still known.
     pub fn pose(&self) -> Option<Pose> {
         self.tracker.map(|t| t.pose())
@@ -89,9 +84,7 @@ impl<R: Rig> Tracked<R> {
         let Some(tracker) = &mut self.tracker else { return Ok(()) };
         let lengths = reading.lengths;
         let at = *self.at.get_or_insert(lengths);
-        let free: Vec<usize> = (0..LEGS).filter(|&k| !reading.engaged[k]).collect();
-        if let [a, b] = free[..] {
-            let pair = LockedPair::new(a, b).expect("two distinct legs").complement();
+        if let Some(pair) = LockedPair::of_free(reading.engaged.map(|e| !e)) {
             if lengths != at {
                 tracker
                     .follow(&self.model, pair, lengths)
@@ -108,7 +101,7 @@ impl<R: Rig> Tracked<R> {
             return Err(PoseLost::MovedWhileRigid {
                 leg: leg + 1,
                 moved_mm: moved * 1e3,
-                engaged: LEGS - free.len(),
+                engaged: reading.engaged.iter().filter(|&&e| e).count(),
             });
         }
         Ok(())
