@@ -333,14 +333,7 @@ fn observe(bar: &ProgressBar, plan: &Plan, p: &Progress, done: &mut usize) {
     }
     *done = p.item;
     bar.set_position(p.item as u64);
-    bar.set_message(plan.steps().get(p.item).map_or("arriving".into(), step_text));
-}
-
-fn step_text(step: &Step) -> String {
-    match step {
-        Step::Lock { lock } => format!("lock legs {lock}"),
-        Step::Drive { drive } => format!("drive to {} m", list(&drive.lengths, 4)),
-    }
+    bar.set_message(plan.steps().get(p.item).map_or("arriving".into(), Step::to_string));
 }
 
 /// Fills in the final pose and its errors.

@@ -22,7 +22,6 @@ mod rig;
 mod roadmap;
 mod singularity;
 mod singularity_map;
-mod viewer;
 mod watch;
 
 use clap::{Parser, Subcommand};

@@ -9,14 +9,12 @@ use super::record::{Finished, RecordArgs};
 use super::roadmap::{bad_option, build_with_progress};
 use super::{Cli, CliResult, Failure};
 use anyhow::anyhow;
-use rbrps::check::map::{GridSpec, singularity_maps};
-use rbrps::controller::SafetyConfig;
-use rbrps::kinematics::{Load, LockedPair, Pose};
+use rbrps::kinematics::{Load, Pose};
 use rbrps::maneuver::Named;
 use rbrps::model::RobotModel;
 use rbrps::plan::Plan;
 use rbrps::plan::describe::default_goal;
-use rbrps::rig::maestro::{RigFile, safety_within};
+use rbrps::rig::maestro::{RigFile, switch_timing};
 use rbrps::roadmap::{
     BuildOptions, DEFAULT_MIN_MARGIN, Neighbours, Objective, QueryError, QueryOptions, Roadmap, Route,
     SimplifyOptions, SwitchTiming, check_size, query,
@@ -96,7 +94,8 @@ impl ObjectiveArgs {
     /// The query's objective, margin floor, timing and simplification budget.
     pub fn apply(&self, model: &RobotModel, q: QueryOptions) -> Result<QueryOptions, Failure> {
         let timing = match &self.rig {
-            None => sim_timing(model),
+            // The simulated rig's controller (`rbrps controller --sim`) prices a lock step so.
+            None => SwitchTiming::default(),
             Some(path) => rig_timing(model, path)?,
         };
         let q = QueryOptions {
@@ -111,27 +110,10 @@ impl ObjectiveArgs {
     }
 }
 
-/// A lock step on the servo card: the card's settling margin after the last target (plus the controller's
-/// own stillness time), then the rig file's engage and release times.
+/// A lock step priced with the rig file's timings (`--rig`).
 fn rig_timing(model: &RobotModel, path: &Path) -> Result<SwitchTiming, Failure> {
     let rig = RigFile::load(path).map_err(|e| Failure::input(anyhow!("--rig: {e}")))?;
-    let safety = safety_within(&rig, SafetyConfig::from_model(model))
-        .map_err(|e| Failure::input(anyhow!("--rig {}: {e}", path.display())))?;
-    Ok(SwitchTiming {
-        settle: (rig.motion.settle_margin + safety.settle_time).as_secs_f64(),
-        engage: safety.engage_time.as_secs_f64(),
-        release: safety.release_time.as_secs_f64(),
-    })
-}
-
-/// The simulated rig's controller (`rbrps controller --sim`) prices a lock step with its own timings.
-pub fn sim_timing(model: &RobotModel) -> SwitchTiming {
-    let s = SafetyConfig::from_model(model);
-    SwitchTiming {
-        settle: s.settle_time.as_secs_f64(),
-        engage: s.engage_time.as_secs_f64(),
-        release: s.release_time.as_secs_f64(),
-    }
+    switch_timing(&rig, model).map_err(|e| Failure::input(anyhow!("--rig {}: {e}", path.display())))
 }
 
 #[derive(Serialize)]
@@ -256,7 +238,7 @@ pub fn run(cli: &Cli, model: &RobotModel, args: &PlanArgs) -> CliResult {
     let recording = match &scene {
         Some(scene) => {
             let file = outputs.take("--record");
-            record(model, &recording, file, scene, &roadmap, &route, &plan)?
+            record(model, (&recording, file), scene, (&roadmap, &route), &plan)?
         }
         None => None,
     };
@@ -284,8 +266,7 @@ pub fn plan_between(
     let objective = Objective::from_name(objective).ok_or_else(|| {
         Failure::input(anyhow!("the plan's objective '{objective}' is not one of {}", Objective::names()))
     })?;
-    let query_opts =
-        QueryOptions { objective, timing: sim_timing(model), ..Default::default() }.with_load(load, 1.0);
+    let query_opts = QueryOptions { objective, ..Default::default() }.with_load(load, 1.0);
     let roadmap = built_roadmap(model, &BuildOptions::paper(model), false)?;
     let route = query(model, &roadmap, from, to, &query_opts).map_err(query_failure)?;
     checked_plan(model, from, to, &route)
@@ -299,27 +280,16 @@ fn checked_plan(model: &RobotModel, from: &Pose, to: &Pose, route: &Route) -> Re
     })
 }
 
-/// Logs the robot, the roadmap with the route, and the plan played back.
+/// Logs the robot, the roadmap with the route, the plan played back, and the singularity maps.
 fn record(
     model: &RobotModel,
-    args: &RecordArgs,
-    file: Option<Chosen>,
+    (args, file): (&RecordArgs, Option<Chosen>),
     scene: &UrdfScene,
-    roadmap: &Roadmap,
-    route: &Route,
+    planned: (&Roadmap, &Route),
     plan: &Plan,
 ) -> Result<Option<Finished>, Failure> {
     let Some(recorder) = args.open("rbrps plan", viz::plan_blueprint(model), file)? else { return Ok(None) };
-    let rec = &recorder.rec;
-    let trajectory = rbrps::plan::playback::play_back(model, plan).map_err(Failure::task)?;
-    viz::log_robot(rec, model, scene).map_err(Failure::task)?;
-    viz::log_roadmap(rec, model, roadmap, Some(route)).map_err(Failure::task)?;
-    viz::log_plan(rec, model, scene, &trajectory).map_err(Failure::task)?;
-    // The singularity landscape at the start's height and orientation, for every pair.
-    let s = plan.start.pose.to_array();
-    let spec = GridSpec::around_home(model, 0.1, s[2], [s[3], s[4], s[5]], 61);
-    let maps = singularity_maps(model, &spec, &LockedPair::ALL);
-    viz::log_singularity_maps(rec, model, &[(spec, maps)]).map_err(Failure::task)?;
+    viz::log_planning(&recorder.rec, model, scene, planned, plan).map_err(Failure::task)?;
     recorder.finish().map(Some)
 }
 

@@ -7,16 +7,15 @@
 //! The stream is opened only after the planning is done, so the planner never waits on a viewer. A viewer
 //! is a convenience: one that cannot be started or does not answer within `--viewer-wait-ms` gets one
 //! warning and the command goes on without it, and one that stops reading never holds the command up
-//! ([`super::viewer`]).
+//! ([`rbrps::viz::viewer`]).
 
 use super::Failure;
 use super::args::bounded;
 use super::files::Chosen;
 use super::output::note;
-use super::viewer;
 use anyhow::{Context, anyhow};
 use rbrps::model::RobotModel;
-use rbrps::viz::{Layout, RecordingError, RecordingFile, UrdfScene};
+use rbrps::viz::{Layout, RecordingError, RecordingFile, UrdfScene, viewer};
 use rerun::RecordingStream;
 use rerun::external::re_uri::ProxyUri;
 use rerun::sink::LogSink;
@@ -105,24 +104,10 @@ impl RecordArgs {
             sinks.push(Box::new(f.file.sink().map_err(|e| f.fail(e))?));
         }
         if self.spawn {
-            match rerun::spawn(&rerun::SpawnOptions::default()) {
-                Ok(spawned) => {
-                    let url = format!("rerun+http://127.0.0.1:{}/proxy", spawned.port);
-                    sinks.extend(viewer::connect("--spawn", &proxy_uri(&url)?, wait));
-                }
-                Err(e) => {
-                    // Rerun's message is a page of install hints; its first sentence says what is wrong.
-                    let text = e.to_string();
-                    let first = text.split_once('.').map_or(text.as_str(), |(a, _)| a).trim().to_string();
-                    note(format_args!(
-                        "warning: --spawn: cannot start a Rerun viewer ({first}); going on without it \
-                         (pip install rerun-sdk==0.36.3 puts `rerun` on PATH)"
-                    ));
-                }
-            }
+            sinks.extend(viewer::spawn(wait, note));
         }
         if let Some(url) = &self.connect {
-            sinks.extend(viewer::connect("--connect", &proxy_uri(url)?, wait));
+            sinks.extend(viewer::connect("--connect", &proxy_uri(url)?, wait, note));
         }
         if sinks.is_empty() {
             return Ok(None);

@@ -1,7 +1,7 @@
 //! `rbrps roadmap build`: Algorithm 2 with Table II at the end.
 
 use super::files::{Chosen, Files};
-use super::maneuver::ManeuverArgs;
+use super::maneuver::{ManeuverArgs, named};
 use super::output::emit;
 use super::record::{Finished, RecordArgs};
 use super::{Cli, CliResult, Failure};
@@ -10,8 +10,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use rbrps::fsutil::{FileKind, read_bytes};
 use rbrps::model::RobotModel;
 use rbrps::roadmap::{
-    BuildOptions, MAX_TRIED, Neighbours, OptionsError, Roadmap, RoadmapFileError, Stats, build, from_bytes,
-    options_of, to_bytes, to_dot, to_graphml, to_node_link_json,
+    BuildOptions, ExportFormat, MAX_TRIED, Neighbours, OptionsError, Roadmap, RoadmapFileError, Stats, build,
+    from_bytes, options_of, to_bytes,
 };
 use rbrps::viz::UrdfScene;
 use serde::Serialize;
@@ -34,18 +34,11 @@ pub struct ExportArgs {
     pub file: PathBuf,
     /// `dot` (Graphviz: `neato -n2 -Tsvg` draws the nodes at their x, y), `graphml` (typed attributes), `json`
     /// (networkx's node-link JSON: `networkx.node_link_graph(data, edges="links")`).
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = named::<ExportFormat>())]
     pub format: ExportFormat,
     /// Where to write it [default: standard output].
     #[arg(long, value_name = "F")]
     pub out: Option<PathBuf>,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum ExportFormat {
-    Dot,
-    Graphml,
-    Json,
 }
 
 /// How the roadmap is built (shared with `plan`, which builds one when none is given).
@@ -164,11 +157,7 @@ fn export(cli: &Cli, model: &RobotModel, args: &ExportArgs) -> CliResult {
         .output("--out", args.out.as_deref())
         .check(cli.json)?;
     let roadmap = load(model, "FILE", &args.file)?;
-    let text = match args.format {
-        ExportFormat::Dot => to_dot(model, &roadmap),
-        ExportFormat::Graphml => to_graphml(model, &roadmap),
-        ExportFormat::Json => to_node_link_json(model, &roadmap) + "\n",
-    };
+    let text = rbrps::roadmap::export(model, &roadmap, args.format);
     match outputs.take("--out") {
         Some(out) => out.write("export", text.as_bytes()),
         None => super::output::stdout(&text),
@@ -197,9 +186,7 @@ fn record(
     let Some(recorder) = args.open("rbrps roadmap", rbrps::viz::roadmap_blueprint(model), file)? else {
         return Ok(None);
     };
-    rbrps::viz::log_robot(&recorder.rec, model, scene).map_err(Failure::task)?;
-    rbrps::viz::log_pose(&recorder.rec, model, scene, &model.home).map_err(Failure::task)?;
-    rbrps::viz::log_roadmap(&recorder.rec, model, roadmap, None).map_err(Failure::task)?;
+    rbrps::viz::log_built_roadmap(&recorder.rec, model, scene, roadmap).map_err(Failure::task)?;
     recorder.finish().map(Some)
 }
 

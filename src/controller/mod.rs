@@ -66,6 +66,7 @@ pub use codes::{Faults, Mode, Refusal, fault, refusal};
 
 use crate::kinematics::LockedPair;
 use crate::model::{LEGS, RobotModel};
+use crate::roadmap::SwitchTiming;
 use std::time::Duration;
 
 /// Limits and timings the controller enforces.
@@ -94,19 +95,32 @@ pub struct SafetyConfig {
 }
 
 impl SafetyConfig {
-    /// Stroke and speed from the model, the timings of SPEC §6 defaults (100 ms watchdog).
+    /// Stroke and speed from the model, the timings of SPEC §6 defaults (100 ms watchdog). The stillness and
+    /// brake times are the ones the planner prices a pair switch with by default ([`SwitchTiming::default`]),
+    /// written there once: a plan's times are the simulated rig's.
     pub fn from_model(model: &RobotModel) -> Self {
+        let t = SwitchTiming::default();
         Self {
             stroke: std::array::from_fn(|k| model.legs[k].stroke),
             speed: std::array::from_fn(|k| model.legs[k].speed),
             watchdog: Duration::from_millis(100),
-            engage_time: Duration::from_millis(40),
-            release_time: Duration::from_millis(30),
-            settle_time: Duration::from_millis(20),
+            engage_time: Duration::from_secs_f64(t.engage),
+            release_time: Duration::from_secs_f64(t.release),
+            settle_time: Duration::from_secs_f64(t.settle),
             position_tolerance: 2e-4,
             following_tolerance: 5e-3,
             brake_timeout: Duration::from_millis(500),
             max_step: Duration::from_millis(20),
+        }
+    }
+
+    /// What a pair switch costs on this controller: standing still, then its brakes' engage and release
+    /// times (the planner's [`SwitchTiming`]).
+    pub fn switch_timing(&self) -> SwitchTiming {
+        SwitchTiming {
+            settle: self.settle_time.as_secs_f64(),
+            engage: self.engage_time.as_secs_f64(),
+            release: self.release_time.as_secs_f64(),
         }
     }
 

@@ -702,3 +702,10 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn the_simulated_rig_switches_as_the_planner_prices_a_switch() {
+    let safety = SafetyConfig::from_model(&RobotModel::builtin());
+    assert_eq!(safety.switch_timing(), SwitchTiming::default());
+    assert_eq!(safety.engage_time, Duration::from_millis(40));
+}

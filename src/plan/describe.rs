@@ -16,6 +16,16 @@ pub fn default_goal(model: &RobotModel) -> [f64; 6] {
     std::array::from_fn(|k| home[k] + DEFAULT_GOAL_OFFSET[k])
 }
 
+/// A step in a few words: `lock legs 1,2`, `drive lengths to 0.31 0.32 0.30 0.31 m`.
+impl std::fmt::Display for Step {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Step::Lock { lock } => write!(f, "lock legs {lock}"),
+            Step::Drive { drive } => write!(f, "drive lengths to {} m", list(&drive.lengths, 4)),
+        }
+    }
+}
+
 impl Plan {
     /// The plan as lines of text: where it goes, each step, and the summary's totals and peaks.
     pub fn describe(&self, model: &RobotModel) -> String {
@@ -24,12 +34,11 @@ impl Plan {
         let _ = writeln!(s, "plan from {} to {}", list(&from, 3), list(&to, 3));
         for (k, step) in self.steps().iter().enumerate() {
             let _ = match step {
-                Step::Lock { lock } => writeln!(s, "{:>3}. lock legs {lock} (release the others)", k + 1),
+                Step::Lock { .. } => writeln!(s, "{:>3}. {step} (release the others)", k + 1),
                 Step::Drive { drive } => writeln!(
                     s,
-                    "{:>3}. drive lengths to {} m{} → pose {}",
+                    "{:>3}. {step}{} → pose {}",
                     k + 1,
-                    list(&drive.lengths, 4),
                     drive.duration.map_or(String::new(), |d| format!(" ({d:.2} s)")),
                     list(&drive.pose.to_array(), 4)
                 ),

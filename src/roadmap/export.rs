@@ -7,11 +7,43 @@
 //! Only text out; knows the roadmap and the margin at a node, nothing of files or the command line.
 
 use super::{Edge, Node, NodeKind, Roadmap, worst_margin};
+use crate::maneuver::Named;
 use crate::model::RobotModel;
 use petgraph::dot::{Config, Dot};
 use petgraph::visit::EdgeRef;
 use serde_json::json;
 use std::fmt::Write;
+
+/// The formats a roadmap is exported in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ExportFormat {
+    /// Graphviz DOT ([`to_dot`]).
+    Dot,
+    /// GraphML ([`to_graphml`]).
+    Graphml,
+    /// networkx's node-link JSON ([`to_node_link_json`]).
+    Json,
+}
+
+impl Named for ExportFormat {
+    const ALL: &'static [Self] = &[Self::Dot, Self::Graphml, Self::Json];
+    fn name(self) -> &'static str {
+        match self {
+            Self::Dot => "dot",
+            Self::Graphml => "graphml",
+            Self::Json => "json",
+        }
+    }
+}
+
+/// The roadmap as `format`'s text, ending with a newline.
+pub fn export(model: &RobotModel, roadmap: &Roadmap, format: ExportFormat) -> String {
+    match format {
+        ExportFormat::Dot => to_dot(model, roadmap),
+        ExportFormat::Graphml => to_graphml(model, roadmap),
+        ExportFormat::Json => to_node_link_json(model, roadmap) + "\n",
+    }
+}
 
 /// Graphviz points per metre of x and y (`pos`, for `neato -n`): the paper's ±40 mm box is ±400 points.
 const POINTS_PER_METRE: f64 = 1e4;

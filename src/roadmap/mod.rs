@@ -23,7 +23,7 @@ mod search;
 mod simplify;
 
 pub use build::{BuildError, BuildOptions, BuildPhases, build, build_timed};
-pub use export::{to_dot, to_graphml, to_node_link_json};
+pub use export::{ExportFormat, export, to_dot, to_graphml, to_node_link_json};
 pub use file::{FORMAT, MAGIC, RoadmapFileError, build_key, from_bytes, options_of, to_bytes};
 pub use limits::{MAX_SAMPLES, MAX_SAMPLES_ALL_PAIRS, MAX_SIMPLIFY_MS, MAX_TRIED, OptionsError, check_size};
 pub use neighbours::{

@@ -4,8 +4,10 @@
 //! measure, and a default blueprint for each.
 //!
 //! A thin adapter: it knows the model, the kinematics, plans and roadmaps, and logs to a
-//! [`rerun::RecordingStream`] that the caller opened (file, viewer or both); it never opens sinks, files or
-//! the command line, and the core modules know nothing of it. Everything is logged after planning, static
+//! [`rerun::RecordingStream`] that the caller opened (file, viewer or both); drawing never opens sinks, files or
+//! the command line, and the core modules know nothing of it. Two small modules make the sinks a caller
+//! opens: [`RecordingFile`] (a file written atomically) and [`viewer`] (a live viewer that never holds the
+//! program up). Everything is logged after planning, static
 //! data once, whole trajectories with `send_columns`.
 //!
 //! Entity paths: `<robot>/{visual,collision}_geometries/*` and `tf_static` (the URDF, as the importer logs
@@ -59,6 +61,7 @@ mod roadmap;
 mod robot;
 mod series;
 mod urdf;
+pub mod viewer;
 
 pub use blueprint::{
     Layout, edit_blueprint, execution_blueprint, plan_blueprint, roadmap_blueprint, singularity_blueprint,
@@ -71,7 +74,7 @@ pub use forces::ForceLog;
 pub use heatmap::{MapLog, SLICE, log_singularity_maps};
 pub use joints::{joint_entity, leg_positions};
 pub use live::{LiveLog, Observation, ROBOT_RATE_HZ};
-pub use plan::log_plan;
+pub use plan::{log_built_roadmap, log_plan, log_planning};
 pub use recording::{RecordingError, RecordingFile};
 pub use roadmap::{GRAPH_SCALE, log_roadmap};
 pub use robot::{log_pose, log_robot};

@@ -9,8 +9,12 @@ use super::robot::{log_states, step_index, time_index};
 use super::series::log_series;
 use super::urdf::{UrdfScene, v3};
 use super::{STEP, TIME, VizError, colors};
+use crate::check::map::{GridSpec, singularity_maps};
+use crate::kinematics::LockedPair;
 use crate::model::RobotModel;
-use crate::plan::playback::Playback;
+use crate::plan::Plan;
+use crate::plan::playback::{Playback, play_back};
+use crate::roadmap::{Roadmap, Route};
 use rerun::{LineStrips3D, Points3D, RecordingStream, TextDocument, TextLog, TimeColumn};
 
 // Sizes in UI points (negative radii), not metres: the markers read the same in the robot's view (half a
@@ -21,6 +25,37 @@ const MARKER: f32 = -6.0;
 const VIA: f32 = -4.0;
 /// The platform's path.
 const PATH: f32 = -1.0;
+
+/// A plan's whole recording, as `rbrps plan --record` writes it: the robot, the roadmap with the route, the
+/// plan played back, and the singularity landscape of every pair at the start's height and orientation.
+pub fn log_planning(
+    rec: &RecordingStream,
+    model: &RobotModel,
+    scene: &UrdfScene,
+    (roadmap, route): (&Roadmap, &Route),
+    plan: &Plan,
+) -> Result<(), VizError> {
+    let trajectory = play_back(model, plan)?;
+    super::log_robot(rec, model, scene)?;
+    super::log_roadmap(rec, model, roadmap, Some(route))?;
+    log_plan(rec, model, scene, &trajectory)?;
+    let s = plan.start.pose.to_array();
+    let spec = GridSpec::around_home(model, 0.1, s[2], [s[3], s[4], s[5]], 61);
+    let maps = singularity_maps(model, &spec, &LockedPair::ALL);
+    super::log_singularity_maps(rec, model, &[(spec, maps)])
+}
+
+/// A roadmap's recording, as `rbrps roadmap build --record` writes it: the robot at home and the roadmap.
+pub fn log_built_roadmap(
+    rec: &RecordingStream,
+    model: &RobotModel,
+    scene: &UrdfScene,
+    roadmap: &Roadmap,
+) -> Result<(), VizError> {
+    super::log_robot(rec, model, scene)?;
+    super::log_pose(rec, model, scene, &model.home)?;
+    super::log_roadmap(rec, model, roadmap, None)
+}
 
 /// Logs the played-back plan: animation, markers, series, text log.
 pub fn log_plan(

@@ -16,5 +16,5 @@ pub use driver::{
     ActuatorHold, Answer, Maestro, MaestroError, Port, Query, Resync, ShutdownReport, StartupReport,
 };
 pub use protocol::{Command, MaestroErrors, Protocol, ProtocolError, Pulse};
-pub use rig::{MaestroRig, safety_within};
+pub use rig::{MaestroRig, safety_within, switch_timing};
 pub use rigfile::{BrakeState, CalibrationError, RigFile, RigFileError, RigFileErrorKind};

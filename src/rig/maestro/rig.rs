@@ -35,8 +35,9 @@ use super::driver::{ActuatorHold, Answer, Maestro, MaestroError, Port, Query, Re
 use super::protocol::Pulse;
 use super::rigfile::{BrakeState, CalibrationError, RigFile};
 use crate::controller::{DeviceReport, RigOutput, RigReading, SafetyConfig};
-use crate::model::LEGS;
+use crate::model::{LEGS, RobotModel};
 use crate::rig::{Rig, RigError};
+use crate::roadmap::SwitchTiming;
 use std::time::Duration;
 
 /// What the card is asked, one per cycle, in turn.
@@ -384,6 +385,13 @@ pub fn safety_within(file: &RigFile, mut safety: SafetyConfig) -> Result<SafetyC
     Ok(safety)
 }
 
+/// What a pair switch costs on the servo card: the card's settling margin after the last target plus the
+/// controller's own stillness time, then the rig file's engage and release times.
+pub fn switch_timing(file: &RigFile, model: &RobotModel) -> Result<SwitchTiming, CalibrationError> {
+    let t = safety_within(file, SafetyConfig::from_model(model))?.switch_timing();
+    Ok(SwitchTiming { settle: file.motion.settle_margin.as_secs_f64() + t.settle, ..t })
+}
+
 /// A leg as start-up found it: measured if it has feedback, at the held pulse if the card was driving it,
 /// else unknown (reported at mid-calibration until its first target, which waits a full stroke).
 fn initial_leg(file: &RigFile, k: usize, report: &StartupReport) -> Leg {
@@ -446,7 +454,18 @@ impl<P: Port> std::fmt::Debug for MaestroRig<P> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::RobotModel;
+
+    #[test]
+    fn a_switch_on_the_card_waits_for_its_settling_and_its_brakes() {
+        let model = RobotModel::builtin();
+        let mut file = RigFile::default();
+        file.brakes.engage_time = Duration::from_millis(120);
+        file.motion.settle_margin = Duration::from_millis(300);
+        let t = switch_timing(&file, &model).unwrap();
+        let own = SafetyConfig::from_model(&model).settle_time.as_secs_f64();
+        assert!((t.settle - (0.300 + own)).abs() < 1e-12, "{t:?}");
+        assert_eq!((t.engage, t.release), (0.120, file.brakes.release_time.as_secs_f64()));
+    }
 
     #[test]
     fn the_limits_are_inside_both_the_model_and_the_calibration() {

@@ -2,13 +2,15 @@
 //! viewer that is not (or no longer) reading and then blocks the logging thread, and its drop waits without
 //! limit for a flush; a plan, a roadmap or a run on the rig must not wait on a viewer. So:
 //! - [`connect`] waits at most `wait` for the viewer to answer (a closed local port is seen at once), else
-//!   one warning and no sink;
+//!   one warning and no sink; [`spawn`] starts a viewer first (the `rerun` binary on PATH);
 //! - [`ViewerSink`] hands messages to a thread of its own through a bounded queue: when the viewer stops
 //!   reading and the queue is full, messages are dropped (one warning) instead of blocking, and a flush
 //!   (also the one when the stream is dropped) waits at most `wait` and only warns — the viewer is a
 //!   convenience, the file is the record.
+//!
+//! Warnings go to the caller's [`Warn`] (a command line prints them on standard error): this module prints
+//! nothing itself.
 
-use super::output::note;
 use rerun::external::re_uri::ProxyUri;
 use rerun::log::{ChunkBatcherConfig, LogMsg};
 use rerun::sink::{GrpcSink, GrpcSinkConnectionState, LogSink, SinkFlushError};
@@ -19,24 +21,57 @@ use std::time::{Duration, Instant};
 /// Messages held for a slow viewer before they are dropped.
 const QUEUE: usize = 4096;
 
+/// Where the warnings go: each is one line.
+pub type Warn = fn(std::fmt::Arguments);
+
+/// A new Rerun viewer, and a sink to it once it has answered within `wait`; otherwise one warning and `None`.
+pub fn spawn(wait: Duration, warn: Warn) -> Option<Box<dyn LogSink>> {
+    match rerun::spawn(&rerun::SpawnOptions::default()) {
+        Ok(spawned) => {
+            let url = format!("rerun+http://127.0.0.1:{}/proxy", spawned.port);
+            match url.parse::<ProxyUri>() {
+                Ok(uri) => connect("--spawn", &uri, wait, warn),
+                Err(e) => {
+                    warn(format_args!(
+                        "warning: --spawn: the viewer's address {url}: {e}; going on without it"
+                    ));
+                    None
+                }
+            }
+        }
+        Err(e) => {
+            // Rerun's message is a page of install hints; its first sentence says what is wrong.
+            let text = e.to_string();
+            let first = text.split_once('.').map_or(text.as_str(), |(a, _)| a).trim();
+            warn(format_args!(
+                "warning: --spawn: cannot start a Rerun viewer ({first}); going on without it (pip install \
+                 rerun-sdk==0.36.3 puts `rerun` on PATH)"
+            ));
+            None
+        }
+    }
+}
+
 /// A sink to the viewer at `uri` once it has answered within `wait`; otherwise one warning and `None`.
 /// `option` (`--connect`, `--spawn`) names it in messages.
-pub fn connect(option: &'static str, uri: &ProxyUri, wait: Duration) -> Option<Box<dyn LogSink>> {
-    let warn = |problem: &str| {
-        note(format_args!(
+pub fn connect(option: &'static str, uri: &ProxyUri, wait: Duration, warn: Warn) -> Option<Box<dyn LogSink>> {
+    let warn_no_viewer = |problem: &str| {
+        warn(format_args!(
             "warning: {option}: no Rerun viewer at {uri} ({problem}); going on without it (start one with \
              `rerun`, or raise --viewer-wait-ms)"
         ));
     };
     if let Err(problem) = refused_at_once(uri, wait) {
-        warn(&problem);
+        warn_no_viewer(&problem);
         return None;
     }
     let sink = GrpcSink::new(uri.clone());
     let since = Instant::now();
     let problem = loop {
         match sink.status() {
-            GrpcSinkConnectionState::Connected => return Some(Box::new(ViewerSink::new(sink, option, wait))),
+            GrpcSinkConnectionState::Connected => {
+                return Some(Box::new(ViewerSink::new(sink, (option, warn), wait)));
+            }
             GrpcSinkConnectionState::Disconnected(e) => {
                 break e.err().map_or("it closed the connection".into(), |e| e.to_string());
             }
@@ -46,7 +81,7 @@ pub fn connect(option: &'static str, uri: &ProxyUri, wait: Duration) -> Option<B
             GrpcSinkConnectionState::Connecting { .. } => std::thread::sleep(Duration::from_millis(10)),
         }
     };
-    warn(&problem);
+    warn_no_viewer(&problem);
     // Dropping the sink would flush it, which waits seconds for a connection that is not there; its
     // thread retries in the background until the program ends.
     std::mem::forget(sink);
@@ -79,26 +114,27 @@ enum Cmd {
 pub struct ViewerSink {
     queue: SyncSender<Cmd>,
     option: &'static str,
+    warn: Warn,
     /// The longest a flush waits for the viewer (`--viewer-wait-ms`).
     wait: Duration,
     dropping: AtomicBool,
 }
 
 impl ViewerSink {
-    fn new(inner: GrpcSink, option: &'static str, wait: Duration) -> Self {
+    fn new(inner: GrpcSink, (option, warn): (&'static str, Warn), wait: Duration) -> Self {
         let (queue, rx) = sync_channel(QUEUE);
         let spawned = std::thread::Builder::new().name("rbrps-viewer".into()).spawn(move || feed(inner, rx));
         if let Err(e) = spawned {
-            note(format_args!(
+            warn(format_args!(
                 "warning: {option}: cannot start the viewer's thread ({e}); going on without it"
             ));
         }
-        Self { queue, option, wait, dropping: AtomicBool::new(false) }
+        Self { queue, option, warn, wait, dropping: AtomicBool::new(false) }
     }
 
     fn warn_once(&self, what: &str) {
         if !self.dropping.swap(true, Ordering::Relaxed) {
-            note(format_args!(
+            (self.warn)(format_args!(
                 "warning: {}: {what}; the viewer misses the rest of the recording",
                 self.option
             ));
