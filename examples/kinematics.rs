@@ -38,7 +38,8 @@ fn main() -> Result<(), rbrps::model::ModelError> {
         );
     }
     let s = singularity(&model, &pose, pair);
-    println!("k1 {:?}, k2 {:?}, n {:?}, inverse condition number {:.3}", s.k1, s.k2, s.n, s.inv_cond);
+    let paper = s.paper.map(|p| (p.k1, p.k2, p.n));
+    println!("(k1, k2, n) {paper:?}, inverse condition number {:.3}", s.inv_cond);
     Ok(())
 }
 

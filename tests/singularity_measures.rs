@@ -87,7 +87,8 @@ proptest! {
         let m = builtin();
         let p = Pose::from_array(pose);
         let s = singularity(m, &p, pair);
-        let analytic = s.m.expect("defined in the workspace");
+        let paper = s.paper.expect("defined in the workspace");
+        let analytic = paper.m;
         // Near a fold of the RSSR loop (eq. 21's denominator near zero) θ2(θ1) turns sharply and finite
         // differences themselves do not converge: compare only where two step sizes agree.
         let fd = fd_matrix(m, &p, pair, 1e-6);
@@ -96,8 +97,8 @@ proptest! {
         let scale = analytic.norm();
         prop_assert!((analytic - fd).norm() < 1e-6 * scale, "analytic {analytic} fd {fd}");
         let (k1, k2) = k_parameters(&fd);
-        prop_assert!((s.k1.unwrap() - k1).abs() < 1e-5 * (1.0 + k1));
-        prop_assert!((s.k2.unwrap() - k2).abs() < 1e-4 * k2);
+        prop_assert!((paper.k1 - k1).abs() < 1e-5 * (1.0 + k1));
+        prop_assert!((paper.k2 - k2).abs() < 1e-4 * k2);
     }
 
     #[test]
@@ -112,8 +113,9 @@ proptest! {
         let p = Pose::from_array(pose);
         let q = Pose { translation: rz * p.translation, rotation: rz * p.rotation };
         let (a, b) = (singularity(m, &p, pair), singularity(&rotated, &q, pair));
-        prop_assert!((a.k1.unwrap() - b.k1.unwrap()).abs() < 1e-8 * (1.0 + a.k1.unwrap()));
-        prop_assert!((a.k2.unwrap() - b.k2.unwrap()).abs() < 1e-6 * a.k2.unwrap());
+        let (pa, pb) = (a.paper.unwrap(), b.paper.unwrap());
+        prop_assert!((pa.k1 - pb.k1).abs() < 1e-8 * (1.0 + pa.k1));
+        prop_assert!((pa.k2 - pb.k2).abs() < 1e-6 * pa.k2);
         prop_assert!((a.line_det - b.line_det).abs() < 1e-10 * (1.0 + a.line_det.abs()));
         prop_assert!((a.inv_cond - b.inv_cond).abs() < 1e-9);
     }
@@ -146,7 +148,7 @@ fn the_measures_vanish_together_along_paths() {
         for dir in &directions {
             let n = 400;
             let line = |s: f64| singularity(m, &at(dir, s), pair).line_det;
-            let paper = |s: f64| singularity(m, &at(dir, s), pair).m.map(|mm| paper_sine(&mm));
+            let paper = |s: f64| singularity(m, &at(dir, s), pair).paper.map(|p| paper_sine(&p.m));
             for step in 0..n {
                 let (s0, s1) = (step as f64 / n as f64, (step + 1) as f64 / n as f64);
                 if line(s0).signum() != line(s1).signum() {
@@ -157,7 +159,7 @@ fn the_measures_vanish_together_along_paths() {
                         "pair {pair}: inv_cond {} at a line-det root",
                         at_root.inv_cond
                     );
-                    if let Some(mm) = at_root.m {
+                    if let Some(mm) = at_root.paper.map(|p| p.m) {
                         assert!(
                             paper_sine(&mm).abs() < 1e-5,
                             "pair {pair} s {s}: paper measure {mm} does not vanish"
@@ -172,7 +174,7 @@ fn the_measures_vanish_together_along_paths() {
                 {
                     let s = bisect(&|s| paper(s).unwrap_or(f64::NAN), s0, s1);
                     let at_root = singularity(m, &at(dir, s), pair);
-                    if paper_sine(&at_root.m.unwrap()).abs() < 1e-9 {
+                    if paper_sine(&at_root.paper.unwrap().m).abs() < 1e-9 {
                         assert!(
                             at_root.inv_cond < 1e-6,
                             "pair {pair}: inv_cond {} at a paper root",
@@ -225,6 +227,6 @@ fn rssr_singularity_is_reported_not_crashed_on() {
     }
     let s = found.expect("an RSSR singularity exists along the yaw sweep");
     let r = singularity(m, &Pose::from_array([0.0, 0.0, 0.3, 0.0, 0.0, s]), pair);
-    assert!(r.rssr_singular && r.k1.is_none() && r.k2.is_none() && r.n.is_none(), "{r:?}");
+    assert!(r.rssr_singular && r.paper.is_none(), "{r:?}");
     assert!(r.line_det.is_finite() && r.inv_cond.is_finite());
 }

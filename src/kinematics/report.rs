@@ -129,9 +129,9 @@ impl SingularityReport {
         Self {
             pose: pose.to_array(),
             locked: pair.one_based(),
-            k1: s.k1,
-            k2: s.k2,
-            n: s.n.filter(|n| n.is_finite()),
+            k1: s.paper.map(|p| p.k1),
+            k2: s.paper.map(|p| p.k2),
+            n: s.finite_n(),
             rssr_singular: s.rssr_singular,
             line_det: s.line_det,
             inv_cond: s.inv_cond,

@@ -16,17 +16,24 @@ use super::{LockedPair, Pose, leg_states, line_matrix};
 use crate::model::RobotModel;
 use nalgebra::{Matrix2, Vector3};
 
+/// The paper's measures at one pose (eqs. 22–25): defined together, or not at all.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PaperMeasures {
+    /// The 2×2 matrix `m` of eq. (22).
+    pub m: Matrix2<f64>,
+    /// `k1 = |m1|/|m2|` (eq. 24): singular as it goes to 0 or to infinity.
+    pub k1: f64,
+    /// `k2 = |m1||m2|/|m1·m2|` (eq. 24): singular as it goes to 1.
+    pub k2: f64,
+    /// `n = k1/(k1 − 1)^4 + (k2 − 1)` (eq. 25): it grows away from singularities (infinite where `k1 = 1`).
+    pub n: f64,
+}
+
 /// All singularity measures at one pose.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Singularity {
-    /// The paper's 2×2 matrix `m` of eq. (22), `None` where eq. (21) or (19) is undefined.
-    pub m: Option<Matrix2<f64>>,
-    /// `k1 = |m1|/|m2|` (eq. 24): singular as it goes to 0 or to infinity.
-    pub k1: Option<f64>,
-    /// `k2 = |m1||m2|/|m1·m2|` (eq. 24): singular as it goes to 1.
-    pub k2: Option<f64>,
-    /// The paper's measure `n = k1/(k1 − 1)^4 + (k2 − 1)` (eq. 25): it grows away from singularities.
-    pub n: Option<f64>,
+    /// The paper's `m`, `k1`, `k2`, `n`; `None` where eq. (21) or (19) is undefined.
+    pub paper: Option<PaperMeasures>,
     /// True when `u3`, `u2`, `h2` are coplanar (eq. 21 undefined).
     pub rssr_singular: bool,
     /// Determinant of the line matrix (m³).
@@ -44,15 +51,18 @@ pub fn singularity(model: &RobotModel, pose: &Pose, pair: LockedPair) -> Singula
     let lm = line_matrix(&legs, &pose.translation, pair, model.characteristic_length());
     let m = paper_matrix(model, pose, pair);
     let rssr_singular = matches!(m, Err(PaperBreakdown::Rssr));
-    let m = m.ok();
-    let (k1, k2, n) = match m {
-        Some(m) => {
-            let (k1, k2) = k_parameters(&m);
-            (Some(k1), Some(k2), Some(objective_n(k1, k2)))
-        }
-        None => (None, None, None),
-    };
-    Singularity { m, k1, k2, n, rssr_singular, line_det: lm.determinant(), inv_cond: lm.inverse_condition() }
+    let paper = m.ok().map(|m| {
+        let (k1, k2) = k_parameters(&m);
+        PaperMeasures { m, k1, k2, n: objective_n(k1, k2) }
+    });
+    Singularity { paper, rssr_singular, line_det: lm.determinant(), inv_cond: lm.inverse_condition() }
+}
+
+impl Singularity {
+    /// The paper's `n` where it is defined and finite (what reports and series show).
+    pub fn finite_n(&self) -> Option<f64> {
+        self.paper.map(|p| p.n).filter(|n| n.is_finite())
+    }
 }
 
 /// `k1`, `k2` of eq. (24) from the columns of `m`.

@@ -96,6 +96,6 @@ fn cost(model: &RobotModel, order: Order, via: &Pose, min_margin: f64, kind: Cos
 pub fn paper_cost(model: &RobotModel, order: Order, via: &Pose) -> f64 {
     [order.first, order.second]
         .iter()
-        .map(|p| singularity(model, via, *p).n.map_or(f64::INFINITY, |n| 1.0 / n))
+        .map(|p| singularity(model, via, *p).paper.map_or(f64::INFINITY, |m| 1.0 / m.n))
         .fold(0.0, f64::max)
 }

@@ -101,7 +101,7 @@ fn state(
         phi: legs.map(|l| l.phi),
         locked,
         inv_cond: s.inv_cond,
-        n: s.n.filter(|v| v.is_finite()),
+        n: s.finite_n(),
         forces: locked.and_then(|p| statics(model, pose, p, load).forces().copied()),
     }
 }
@@ -132,7 +132,7 @@ fn start_state(model: &RobotModel, plan: &Plan, load: &Load) -> Sample {
     let mut current = state(model, 0.0, 0, &start, None, load);
     let s0 = singularity(model, &start, first_pair.unwrap_or(LockedPair::ALL[0]));
     current.inv_cond = s0.inv_cond;
-    current.n = s0.n.filter(|v| v.is_finite());
+    current.n = s0.finite_n();
     current
 }
 
