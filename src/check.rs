@@ -270,12 +270,12 @@ pub fn check(model: &RobotModel, opts: &CheckOptions) -> CheckReport {
     let ik = inverse_position(model, &home);
     let (samples, box_lengths, capacities) = sample_box(model, opts);
     let legs: [LegReport; LEGS] = std::array::from_fn(|k| {
-        let [lo, hi] = model.legs[k].stroke;
+        let stroke = model.legs[k].stroke;
         let length = ik.legs[k].length;
         LegReport {
             length,
-            stroke: [lo, hi],
-            stroke_fraction: (length - lo) / (hi - lo),
+            stroke: stroke.to_array(),
+            stroke_fraction: stroke.fraction(length),
             box_lengths: box_lengths[k],
         }
     });
@@ -388,6 +388,7 @@ fn sample_box(model: &RobotModel, opts: &CheckOptions) -> (SampleReport, [[f64; 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::Stroke;
     use crate::roadmap::admissible;
 
     #[test]
@@ -455,7 +456,7 @@ mod tests {
     fn a_short_stroke_is_seen() {
         let mut model = RobotModel::builtin();
         let home = inverse_position(&model, &model.home).legs[1].length;
-        model.legs[1].stroke = [home - 0.01, home + 0.09];
+        model.legs[1].stroke = Stroke::new(home - 0.01, home + 0.09);
         let r = check(&model, &CheckOptions { samples: 50, ..CheckOptions::for_model(&model) });
         assert!(
             r.warnings.iter().any(|w| matches!(w, Warning::HomeOffMidStroke { leg: 1, .. })),

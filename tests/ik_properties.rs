@@ -48,7 +48,7 @@ fn check_limits_reported(pose: [f64; 6]) -> Result<(), TestCaseError> {
     let normal = Pose::from_array(pose).normal();
     let mut any_out = false;
     for (leg, s) in m.legs.iter().zip(&ik.legs) {
-        let out_stroke = s.length < leg.stroke[0] || s.length > leg.stroke[1];
+        let out_stroke = s.length < leg.stroke.min || s.length > leg.stroke.max;
         let out_theta = s.theta < leg.theta_range[0] || s.theta > leg.theta_range[1];
         let cone = s.direction.dot(&normal).clamp(-1.0, 1.0).acos();
         let out_phi = !leg.phi_in_range(s.phi);
@@ -108,7 +108,7 @@ fn home_is_at_mid_stroke_and_within_limits() {
     let ik = inverse_position(m, &m.home);
     assert!(ik.within_limits(), "{:?}", ik.violations);
     for (leg, s) in m.legs.iter().zip(&ik.legs) {
-        let mid = 0.5 * (leg.stroke[0] + leg.stroke[1]);
+        let mid = 0.5 * (leg.stroke.min + leg.stroke.max);
         assert!((s.length - mid).abs() < 1e-4, "{}: home length {} vs mid-stroke {mid}", leg.name, s.length);
     }
 }

@@ -93,7 +93,7 @@ fn a_stroke_exceeded_at_the_via_pose_is_joint_limits() {
     let via = *c.via().unwrap();
     let k = (0..4).find(|&k| via.lengths[k] > a.lengths[k].max(b.lengths[k]) + 1e-3).unwrap();
     // A shorter actuator that still reaches start and goal but not the via pose.
-    m.legs[k].stroke[1] = 0.5 * (via.lengths[k] + a.lengths[k].max(b.lengths[k]));
+    m.legs[k].stroke.max = 0.5 * (via.lengths[k] + a.lengths[k].max(b.lengths[k]));
     assert_eq!(recheck(&m, &c, &a, &b, &PathOptions::default()), Status::JointLimits);
 }
 
@@ -142,7 +142,7 @@ fn lengths_the_structure_cannot_take_are_no_convergence() {
     // Joint ranges opened wide so that nothing but the kinematics can fail.
     let mut m = RobotModel::builtin();
     for leg in &mut m.legs {
-        leg.stroke = [0.001, 5.0];
+        leg.stroke = [0.001, 5.0].into();
         leg.phi_range = [-10.0, 10.0];
         leg.theta_range = [-10.0, 10.0];
         leg.sphere_cone = 3.2;

@@ -24,7 +24,7 @@ fn builtin_model_has_the_papers_dimensions() {
         assert!((leg.base_anchor.xy().norm() - 0.2).abs() < 1e-6, "{}: anchors on the base rim", leg.name);
         assert!((leg.platform_anchor.norm() - 0.1).abs() < 1e-6, "{}: anchors on the platform rim", leg.name);
         assert_eq!(leg.lock_axis, nalgebra::Vector3::z());
-        assert!(leg.stroke[0] < leg.stroke[1] && leg.radius > 0.0 && leg.speed > 0.0);
+        assert!(leg.stroke.min < leg.stroke.max && leg.radius > 0.0 && leg.speed > 0.0);
     }
 }
 

@@ -334,7 +334,7 @@ fn the_demo_trajectory_stays_inside_the_stroke_and_within_the_speed_limit() {
     for item in common::demo::demo_trajectory(&model, 1) {
         if let rbrps::executor::TrajectoryItem::Setpoint { t_s, lengths } = item {
             for (k, l) in lengths.iter().enumerate() {
-                let [lo, hi] = model.legs[k].stroke;
+                let [lo, hi] = model.legs[k].stroke.to_array();
                 assert!((lo..=hi).contains(l));
                 if let Some((t0, l0)) = last {
                     assert!((l - l0[k]).abs() / (t_s - t0) <= model.legs[k].speed);

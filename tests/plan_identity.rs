@@ -36,7 +36,7 @@ fn geometry_hash(model: &RobotModel) -> String {
     for leg in &model.legs {
         leg.base_anchor.iter().chain(leg.platform_anchor.iter()).for_each(|v| put(*v));
         leg.lock_axis.iter().for_each(|v| put(*v));
-        for v in leg.stroke.iter().chain(&leg.phi_range).chain(&leg.theta_range) {
+        for v in leg.stroke.to_array().iter().chain(&leg.phi_range).chain(&leg.theta_range) {
             put(*v);
         }
         put(leg.sphere_cone);

@@ -76,7 +76,7 @@ fn a_drive_the_structure_cannot_take_is_refused_at_its_step() {
         for (k, step) in plan.steps().iter().enumerate() {
             let Step::Drive { drive } = step else { continue };
             for leg in 0..4 {
-                let [lo, hi] = model().legs[leg].stroke;
+                let [lo, hi] = model().legs[leg].stroke.to_array();
                 // 2 mm more (or less) on one leg, within its stroke: another pose, not the step's.
                 let delta = if drive.lengths[leg] + 0.002 < hi { 0.002 } else { -0.002 };
                 assert!(drive.lengths[leg] + delta > lo);

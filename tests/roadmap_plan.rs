@@ -138,7 +138,7 @@ fn bad_roadmap_files_are_refused_each_with_its_reason() {
         Err(RoadmapFileError::Foreign { .. })
     ));
     let mut other = RobotModel::builtin();
-    other.legs[0].stroke[1] += 0.01;
+    other.legs[0].stroke.max += 0.01;
     let e = from_bytes(&bytes, &other.hash()).unwrap_err();
     assert!(matches!(e, RoadmapFileError::OtherModel { .. }), "{e}");
     assert!(e.to_string().contains("built for another robot"));

@@ -55,14 +55,14 @@ fn a_first_via_pose_beyond_a_stroke_moves_within_its_family() {
         .expect("a first via pose that needs a longer leg than start and goal");
     let via = c.valid().unwrap().via;
     let mut m = base.clone();
-    m.legs[k].stroke[1] = 0.5 * (via.lengths[k] + a.lengths[k].max(b.lengths[k]));
+    m.legs[k].stroke.max = 0.5 * (via.lengths[k] + a.lengths[k].max(b.lengths[k]));
     let before = candidate(&m, c.order, &a, &b, &options(ViaSearch::Local));
     assert_eq!(before.status(), Status::JointLimits, "the first via pose breaks the shortened stroke");
     let found = candidate(&m, c.order, &a, &b, &ManeuverOptions::default());
     eprintln!("stroke case: leg{} {:?}", k + 1, found.search);
     assert_eq!(found.status(), Status::Valid, "a family point is within the shortened stroke");
     let v = found.valid().unwrap();
-    assert!(v.via.lengths[k] <= m.legs[k].stroke[1], "the via pose is within the shortened stroke");
+    assert!(v.via.lengths[k] <= m.legs[k].stroke.max, "the via pose is within the shortened stroke");
     assert!(found.search.points >= 1 && found.search.within_limits >= 1);
     replay::candidate(&m, &found, &a, &b);
 }
@@ -104,8 +104,8 @@ fn a_first_via_pose_beyond_two_strokes_at_every_height_moves_along_its_family() 
     });
     let (c, a, b, [(long, max), (short, min)]) = found_case.expect("a case with a valid mirror");
     let mut model = base.clone();
-    model.legs[long].stroke[1] = max;
-    model.legs[short].stroke[0] = min;
+    model.legs[long].stroke.max = max;
+    model.legs[short].stroke.min = min;
     let before = candidate(&model, c.order, &a, &b, &options(ViaSearch::Local));
     assert_eq!(before.status(), Status::JointLimits, "the first via pose breaks the strokes");
     let found = candidate(&model, c.order, &a, &b, &ManeuverOptions::default());

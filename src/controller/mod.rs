@@ -65,15 +65,15 @@ mod tests;
 pub use codes::{Faults, Mode, Refusal, fault, refusal};
 
 use crate::kinematics::LockedPair;
-use crate::model::{LEGS, RobotModel};
+use crate::model::{LEGS, RobotModel, Stroke};
 use crate::roadmap::SwitchTiming;
 use std::time::Duration;
 
 /// Limits and timings the controller enforces.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SafetyConfig {
-    /// Length range of each actuator `[min, max]`, metres.
-    pub stroke: [[f64; 2]; LEGS],
+    /// The lengths each actuator may be driven to, metres.
+    pub stroke: [Stroke; LEGS],
     /// Speed limit of each actuator, m/s.
     pub speed: [f64; LEGS],
     /// Longest silence of the command stream while brakes may be released.
@@ -125,7 +125,7 @@ impl SafetyConfig {
     }
 
     fn in_stroke(&self, k: usize, length: f64) -> bool {
-        length >= self.stroke[k][0] && length <= self.stroke[k][1]
+        self.stroke[k].contains(length)
     }
 }
 
@@ -319,7 +319,7 @@ impl Controller {
     pub fn new(cfg: SafetyConfig, initial: &RigReading) -> Self {
         let targets = std::array::from_fn(|k| {
             let l = initial.lengths[k];
-            if l.is_finite() { l.clamp(cfg.stroke[k][0], cfg.stroke[k][1]) } else { cfg.stroke[k][0] }
+            if l.is_finite() { cfg.stroke[k].clamp(l) } else { cfg.stroke[k].min }
         });
         Self {
             cfg,
@@ -597,7 +597,7 @@ impl Controller {
         let slack = self.cfg.following_tolerance;
         let bad = (0..LEGS).any(|k| {
             let l = reading.lengths[k];
-            !l.is_finite() || l < self.cfg.stroke[k][0] - slack || l > self.cfg.stroke[k][1] + slack
+            !self.cfg.stroke[k].contains_within(l, slack)
         });
         if bad {
             return Some(Faults::BAD_READING);
@@ -657,7 +657,7 @@ impl Controller {
         }
         let stroke = self.cfg.stroke;
         for (k, target) in self.output.targets.iter_mut().enumerate() {
-            *target = (*target + step[k] / ratio).clamp(stroke[k][0], stroke[k][1]);
+            *target = stroke[k].clamp(*target + step[k] / ratio);
         }
     }
 

@@ -251,8 +251,8 @@ fn nan_infinite_and_out_of_stroke_setpoints_are_refused_and_counted() {
         ([f64::NAN, home[1], home[2], home[3]], Some(Refusal::NotFinite)),
         ([home[0], f64::INFINITY, home[2], home[3]], Some(Refusal::NotFinite)),
         ([home[0], home[1], f64::NEG_INFINITY, home[3]], Some(Refusal::NotFinite)),
-        ([home[0], home[1], home[2], stroke[3][1] + 1e-6], Some(Refusal::OutOfStroke)),
-        ([stroke[0][0] - 1e-6, home[1], home[2], home[3]], Some(Refusal::OutOfStroke)),
+        ([home[0], home[1], home[2], stroke[3].max + 1e-6], Some(Refusal::OutOfStroke)),
+        ([stroke[0].min - 1e-6, home[1], home[2], home[3]], Some(Refusal::OutOfStroke)),
     ];
     for (n, (lengths, code)) in bad.iter().enumerate() {
         b.send(Request::Setpoint(*lengths));

@@ -3,7 +3,7 @@
 
 use super::collision::legs_collide;
 use super::{Pose, wrap_angle};
-use crate::model::{LEGS, Leg, RobotModel};
+use crate::model::{LEGS, Leg, RobotModel, Stroke};
 use nalgebra::Vector3;
 use std::fmt;
 
@@ -195,8 +195,7 @@ impl InversePosition {
 /// let model = RobotModel::builtin();
 /// let ik = inverse_position(&model, &Pose::from_array([0.01, 0.0, 0.30, 0.0, 0.02, 0.0]));
 /// assert!(ik.violations.is_empty());
-/// let [lo, hi] = model.legs[0].stroke;
-/// assert!(ik.lengths().iter().all(|d| (lo..=hi).contains(d)));
+/// assert!(ik.lengths().iter().all(|d| model.legs[0].stroke.contains(*d)));
 /// // Far above the workspace: out of stroke, and said so.
 /// let far = inverse_position(&model, &Pose::from_array([0.0, 0.0, 0.45, 0.0, 0.0, 0.0]));
 /// assert!(!far.violations.is_empty());
@@ -252,8 +251,8 @@ fn leg_violation(k: usize, leg: &Leg, s: &LegState, normal: &Vector3<f64>) -> Op
     if !(s.length.is_finite()) || g.xy().norm() < 1e-12 {
         return Some(Violation::Degenerate { leg: k });
     }
-    let [min, max] = leg.stroke;
-    if !(min..=max).contains(&s.length) {
+    if !leg.stroke.contains(s.length) {
+        let Stroke { min, max } = leg.stroke;
         return Some(Violation::Stroke { leg: k, length: s.length, min, max });
     }
     if !leg.phi_in_range(s.phi) {

@@ -14,7 +14,7 @@
 //! them at the heights it picks.
 
 use crate::kinematics::Pose;
-use crate::model::{LEGS, Leg, RobotModel};
+use crate::model::{LEGS, Leg, RobotModel, Stroke};
 use std::f64::consts::{FRAC_PI_2, TAU};
 
 /// At most this many disjoint pieces are kept (more would need a pathological set of limits; dropping the
@@ -113,7 +113,7 @@ impl Intervals {
 fn leg_angles(leg: &Leg, h: f64, n_e: f64, n_z: f64) -> Intervals {
     let inside = FRAC_PI_2 - 1e-9;
     let range = Intervals::single(leg.theta_range[0].max(-inside), leg.theta_range[1].min(inside));
-    let [d_min, d_max] = leg.stroke;
+    let Stroke { min: d_min, max: d_max } = leg.stroke;
     if h > d_max {
         return Intervals::EMPTY;
     }

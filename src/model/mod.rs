@@ -16,12 +16,14 @@
 mod diff;
 mod error;
 mod report;
+mod stroke;
 pub mod urdf;
 mod xml;
 
 pub use diff::{UrdfChange, urdf_changes};
 pub use error::{ModelError, ModelErrorKind};
 pub use report::{LegReport, ModelReport, PlatformReport};
+pub use stroke::Stroke;
 
 use crate::geometry::{Pose, wrap_angle};
 use nalgebra::Vector3;
@@ -125,8 +127,8 @@ pub struct Leg {
     pub platform_anchor: Vector3<f64>,
     /// Unit axis of the lockable joint, world frame (the base normal).
     pub lock_axis: Vector3<f64>,
-    /// Leg length range `[min, max]`, metres.
-    pub stroke: [f64; 2],
+    /// The lengths the leg reaches, metres.
+    pub stroke: Stroke,
     /// Absolute range of `phi_i`, radians, `phi_range[0] <= phi_range[1]` (the range may extend past ±π).
     pub phi_range: [f64; 2],
     /// Range of the swing angle `theta_i`, radians.
@@ -240,7 +242,7 @@ impl RobotModel {
         for leg in &self.legs {
             leg.base_anchor.iter().chain(leg.platform_anchor.iter()).for_each(|v| put(*v));
             leg.lock_axis.iter().for_each(|v| put(*v));
-            for v in leg.stroke.iter().chain(&leg.phi_range).chain(&leg.theta_range) {
+            for v in leg.stroke.to_array().iter().chain(&leg.phi_range).chain(&leg.theta_range) {
                 put(*v);
             }
             put(leg.sphere_cone);

@@ -76,7 +76,7 @@ impl RobotModel {
                     base_anchor: l.base_anchor.into(),
                     platform_anchor: l.platform_anchor.into(),
                     lock_axis: l.lock_axis.into(),
-                    stroke: l.stroke,
+                    stroke: l.stroke.to_array(),
                     phi_range: l.phi_range,
                     theta_range: l.theta_range,
                     sphere_cone: l.sphere_cone,

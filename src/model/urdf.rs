@@ -7,7 +7,9 @@
 //! joint holds the home pose. Other URDF tools ignore that element. The conventions checked here are
 //! listed in the README ("URDF conventions"); every deviation is a [`ModelErrorKind`] naming the joint.
 
-use super::{Inertial, LEGS, Leg, LegJoints, LegMasses, ModelErrorKind, Ratings, RobotModel, UrdfSource};
+use super::{
+    Inertial, LEGS, Leg, LegJoints, LegMasses, ModelErrorKind, Ratings, RobotModel, Stroke, UrdfSource,
+};
 use crate::geometry::Pose;
 use nalgebra::{Rotation3, Vector3};
 use urdf_rs::{Geometry, Joint, JointType, Robot};
@@ -391,7 +393,7 @@ fn swing_joint(swing: &Joint, lock: &Joint) -> Result<AngleMap, ModelErrorKind> 
 /// `legN_slide`: the actuator along the leg; d = offset + q.
 struct Actuator {
     offset: f64,
-    stroke: [f64; 2],
+    stroke: Stroke,
     /// m/s, from `<limit velocity>`.
     speed: f64,
 }
@@ -412,11 +414,11 @@ fn slide_joint(slide: &Joint, swing: &Joint, tip: &str) -> Result<Actuator, Mode
         });
     }
     let [lo, hi] = limits(slide)?;
-    let stroke = [xyz[0] + lo, xyz[0] + hi];
-    if stroke[0] <= 0.0 {
+    let stroke = Stroke::new(xyz[0] + lo, xyz[0] + hi);
+    if stroke.min <= 0.0 {
         return Err(ModelErrorKind::Convention {
             joint: slide.name.clone(),
-            problem: format!("the shortest leg length {} m must be positive", stroke[0]),
+            problem: format!("the shortest leg length {} m must be positive", stroke.min),
         });
     }
     let speed = slide.limit.velocity;

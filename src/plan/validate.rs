@@ -132,10 +132,7 @@ fn track(model: &RobotModel, pose: &Pose, d: &LockedDrive, opts: &PathOptions) -
     let motion = Drive { pair, phi, from: d.from, to: d.drive.lengths, start: *pose, end: d.drive.pose };
     let [i, j] = pair.one_based();
     // Lengths outside a stroke are named as such, whatever the path to them would meet first.
-    let outside = (0..LEGS).any(|k| {
-        let [lo, hi] = model.legs[k].stroke;
-        !(lo..=hi).contains(&d.drive.lengths[k])
-    });
+    let outside = (0..LEGS).any(|k| !model.legs[k].stroke.contains(d.drive.lengths[k]));
     let checked = if outside { Err(Status::JointLimits) } else { drive(model, &motion, opts) };
     checked.map_err(|mut status| {
         if status == Status::Overload {

@@ -130,9 +130,8 @@ impl Rig for SimRig {
 
     fn apply(&mut self, now: Duration, out: &RigOutput) -> Result<(), RigError> {
         for k in 0..LEGS {
-            let [lo, hi] = self.model.legs[k].stroke;
             if out.targets[k].is_finite() {
-                self.targets[k] = out.targets[k].clamp(lo, hi);
+                self.targets[k] = self.model.legs[k].stroke.clamp(out.targets[k]);
             }
             if out.release[k] != self.release_cmd[k] {
                 self.release_cmd[k] = out.release[k];

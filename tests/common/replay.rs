@@ -86,7 +86,8 @@ impl Limits<'_> {
             let leg = &m.legs[k];
             let g = t[k] - leg.base_anchor;
             let d = g.norm();
-            assert!(d >= leg.stroke[0] - 1e-9 && d <= leg.stroke[1] + 1e-9, "leg{} stroke {d}", k + 1);
+            let s = leg.stroke;
+            assert!((s.min - 1e-9..=s.max + 1e-9).contains(&d), "leg{} stroke {d}", k + 1);
             let plane_phi = match pair.locked().iter().position(|&x| x == k) {
                 Some(s) => phi[s],
                 None => g.y.atan2(g.x),

@@ -35,7 +35,7 @@ use super::driver::{ActuatorHold, Answer, Maestro, MaestroError, Port, Query, Re
 use super::protocol::Pulse;
 use super::rigfile::{BrakeState, CalibrationError, RigFile};
 use crate::controller::{DeviceReport, RigOutput, RigReading, SafetyConfig};
-use crate::model::{LEGS, RobotModel};
+use crate::model::{LEGS, RobotModel, Stroke};
 use crate::rig::{Rig, RigError};
 use crate::roadmap::SwitchTiming;
 use std::time::Duration;
@@ -365,16 +365,12 @@ impl<P: Port> MaestroRig<P> {
 /// slowest of the model's, the actuator's and the card's ramp speed, the rig file's brake timings.
 pub fn safety_within(file: &RigFile, mut safety: SafetyConfig) -> Result<SafetyConfig, CalibrationError> {
     for (k, cal) in file.legs.iter().enumerate() {
-        let model = safety.stroke[k];
-        let (lo, hi) = (model[0].max(cal.length_min), model[1].min(cal.length_max));
-        if lo >= hi {
-            return Err(CalibrationError::StrokeDisjoint {
-                leg: k,
-                calibrated: [cal.length_min, cal.length_max],
-                model,
-            });
-        }
-        safety.stroke[k] = [lo, hi];
+        let (model, calibrated) = (safety.stroke[k], Stroke::new(cal.length_min, cal.length_max));
+        safety.stroke[k] = model.intersect(&calibrated).ok_or(CalibrationError::StrokeDisjoint {
+            leg: k,
+            calibrated: calibrated.to_array(),
+            model: model.to_array(),
+        })?;
         safety.speed[k] = safety.speed[k].min(file.effective_speed(k)?);
     }
     safety.engage_time = file.brakes.engage_time;
@@ -474,7 +470,7 @@ mod tests {
         file.legs[2].length_min = 0.29;
         file.legs[1].speed = 0.01;
         let safety = safety_within(&file, SafetyConfig::from_model(&model)).unwrap();
-        assert_eq!(safety.stroke[2], [0.29, model.legs[2].stroke[1]]);
+        assert_eq!(safety.stroke[2], Stroke::new(0.29, model.legs[2].stroke.max));
         assert_eq!(safety.stroke[0], model.legs[0].stroke);
         assert!(safety.speed[1] <= 0.01 && safety.speed[0] <= model.legs[0].speed);
         assert_eq!(safety.engage_time, file.brakes.engage_time);

@@ -33,10 +33,10 @@ fn defaults_follow_spec_6_and_the_builtin_robot() {
     assert_eq!(rig.serial.protocol, Protocol::Compact);
     let model = RobotModel::builtin();
     for (i, leg) in model.legs.iter().enumerate() {
-        assert_eq!([rig.legs[i].length_min, rig.legs[i].length_max], leg.stroke, "{}", leg.name);
+        assert_eq!([rig.legs[i].length_min, rig.legs[i].length_max], leg.stroke.to_array(), "{}", leg.name);
         assert_eq!(rig.legs[i].speed, leg.speed, "{}", leg.name);
-        assert_eq!(rig.length_to_pulse(i, leg.stroke[0]).unwrap().micros(), 1000.0);
-        assert_eq!(rig.length_to_pulse(i, leg.stroke[1]).unwrap().micros(), 2000.0);
+        assert_eq!(rig.length_to_pulse(i, leg.stroke.min).unwrap().micros(), 1000.0);
+        assert_eq!(rig.length_to_pulse(i, leg.stroke.max).unwrap().micros(), 2000.0);
     }
 }
 
