@@ -82,6 +82,18 @@ impl Closure {
     /// Residuals and (optionally) the Jacobian w.r.t. the twist `(δt, δω)` applied by [`Pose::perturbed`].
     #[inline]
     fn evaluate(&self, model: &RobotModel, pose: &Pose, jacobian: bool) -> (Vector6<f64>, Matrix6<f64>) {
+        self.evaluate_with(model, pose, jacobian, &self.plane_normals())
+    }
+
+    /// [`Closure::evaluate`] with the plane normals given (two sines and cosines fewer per evaluation).
+    #[inline]
+    fn evaluate_with(
+        &self,
+        model: &RobotModel,
+        pose: &Pose,
+        jacobian: bool,
+        normals: &[Vector3<f64>; 2],
+    ) -> (Vector6<f64>, Matrix6<f64>) {
         let mut r = Vector6::zeros();
         let mut j = Matrix6::zeros();
         let mut row = |k: usize, dir: Vector3<f64>, arm: Vector3<f64>| {
@@ -103,7 +115,6 @@ impl Closure {
             r[k] = d - self.lengths[k];
             row(k, g / d, arm);
         }
-        let normals = self.plane_normals();
         for (s, leg_index) in self.pair.locked().into_iter().enumerate() {
             let leg = &model.legs[leg_index];
             let arm = points[leg_index] - pose.translation;
@@ -120,14 +131,50 @@ impl Closure {
         seed: &Pose,
         options: &NewtonOptions,
     ) -> Result<FkSolution, FkFailure> {
-        let mut pose = *seed;
+        let normals = self.plane_normals();
+        let first = self.evaluate_with(model, seed, true, &normals);
+        self.newton(model, *seed, first, &normals, options).map(|(s, _)| s)
+    }
+
+    /// Newton to `coarse`, then on to `fine` where it can (else the `coarse` pose), each pose evaluated
+    /// once: the pose and its largest residual (metres). Where `coarse` fails, `seed` and its residual.
+    pub(crate) fn polish(
+        &self,
+        model: &RobotModel,
+        seed: &Pose,
+        coarse: &NewtonOptions,
+        fine: &NewtonOptions,
+    ) -> (Pose, f64) {
+        let normals = self.plane_normals();
+        let first = self.evaluate_with(model, seed, true, &normals);
+        let at_seed = first.0.amax();
+        match self.newton(model, *seed, first, &normals, coarse) {
+            Ok((s, rj)) => {
+                let at_s = rj.0.amax();
+                self.newton(model, s.pose, rj, &normals, fine)
+                    .map_or((s.pose, at_s), |(f, rj)| (f.pose, rj.0.amax()))
+            }
+            Err(_) => (*seed, at_seed),
+        }
+    }
+
+    /// Newton's method from `pose`, whose residuals and Jacobian are `rj`: the solution with its residuals
+    /// and Jacobian.
+    fn newton(
+        &self,
+        model: &RobotModel,
+        mut pose: Pose,
+        mut rj: (Vector6<f64>, Matrix6<f64>),
+        normals: &[Vector3<f64>; 2],
+        options: &NewtonOptions,
+    ) -> Result<(FkSolution, (Vector6<f64>, Matrix6<f64>)), FkFailure> {
         let length = model.characteristic_length();
         let mut residual = f64::INFINITY;
         for it in 0..=options.max_iterations {
-            let (r, j) = self.evaluate(model, &pose, true);
+            let (r, j) = rj;
             residual = r.amax();
             if residual < options.tolerance {
-                return Ok(FkSolution { pose, iterations: it });
+                return Ok((FkSolution { pose, iterations: it }, rj));
             }
             if it == options.max_iterations || !residual.is_finite() {
                 break;
@@ -140,6 +187,7 @@ impl Closure {
             }
             let scale = if size > options.max_step { options.max_step / size } else { 1.0 };
             pose = pose.perturbed(&(dt * scale), &(dw * scale));
+            rj = self.evaluate_with(model, &pose, true, normals);
         }
         Err(FkFailure::NoConvergence { iterations: options.max_iterations, residual })
     }

@@ -116,8 +116,9 @@ pub fn assembly_modes_with(model: &RobotModel, closure: &Closure, samples: usize
     let base = (samples / 4).max(samples.min(BASE_SAMPLES));
     let zoom = Zoom { cell, tau: ZOOM, small: 0.0 };
     let tol = GATE * model.characteristic_length();
-    let mut candidates: Vec<Pose> = Vec::new();
-    let (mut xs, mut foci) = (Vec::new(), Vec::new());
+    // Room for the usual counts (every mode twice, a root per mode and loop, two foci per loop) up front.
+    let mut candidates: Vec<Pose> = Vec::with_capacity(2 * MAX_MODES);
+    let (mut xs, mut foci) = (Vec::with_capacity(2 * MAX_MODES), Vec::with_capacity(4));
     for lp in &rssr {
         foci.clear();
         sweep.rssr_foci(lp, &mut foci);
@@ -144,13 +145,9 @@ pub(super) fn polish_and_merge(
     // Then to rounding: next to a singularity a residual of 1e-13 still leaves the pose 1e-13/inv_cond off.
     let finish = NewtonOptions { tolerance: 1e-15, max_iterations: 3, max_step: 1e-6 };
     let length = model.characteristic_length();
-    let mut modes: Vec<AssemblyMode> = Vec::new();
+    let mut modes: Vec<AssemblyMode> = Vec::with_capacity(candidates.len().min(MAX_MODES));
     for seed in candidates {
-        let pose = match closure.solve_near(model, seed, &options) {
-            Ok(s) => closure.solve_near(model, &s.pose, &finish).map_or(s.pose, |f| f.pose),
-            Err(_) => *seed,
-        };
-        let residual = closure.residual(model, &pose).amax();
+        let (pose, residual) = closure.polish(model, seed, &options, &finish);
         if residual.is_nan() || residual >= 1e-10 {
             continue;
         }
