@@ -153,6 +153,10 @@ pub(super) struct Minimum {
     pub curvature: f64,
 }
 
+/// How many sample places [`Periodic::roots`] keeps on the stack (more go to the heap): the default
+/// sweep's 48 and two foci need 80.
+const ON_STACK: usize = 128;
+
 /// A Newton step below this fraction of its cell ends the refinement of a root.
 const CONVERGED: f64 = 1e-6;
 
@@ -178,6 +182,11 @@ fn curvature(ga: f64, da: f64, gb: f64, db: f64, h: f64) -> f64 {
 #[inline]
 fn root_free(ga: f64, da: f64, gb: f64, db: f64, h: f64) -> bool {
     let m = curvature(ga, da, gb, db, h);
+    // Both bounds still positive at the middle: each reaches past it (they are concave), no square root.
+    let (half, drop) = (0.5 * h, 0.125 * m * h * h);
+    if ga + da * half > drop && gb - db * half > drop {
+        return true;
+    }
     // How far each bound stays positive: the positive root of −M/2·x² + g'·x + g, cancellation-free.
     let reach = |g: f64, d: f64| {
         let den = (d * d + 2.0 * m * g).sqrt() - d;
@@ -223,28 +232,62 @@ impl<F: FnMut(f64) -> Option<(f64, f64)>> Periodic<'_, F> {
     }
 
     /// Every root on `[x0, x0 + 2π)` from `n` samples, and [`FOCUS_SAMPLES`] more around each focus, each
-    /// root pushed once to `out`, ascending.
+    /// root pushed once to `out`, ascending. The samples live on the stack when they fit in [`ON_STACK`]
+    /// (the default sweep's always do): no allocation per call.
     pub fn roots(&mut self, x0: f64, n: usize, foci: &[Focus], out: &mut Vec<f64>) {
+        let total = n + FOCUS_SAMPLES * foci.len();
+        if total <= ON_STACK {
+            let (mut xs, mut samples) = ([0.0; ON_STACK], [None; ON_STACK + 1]);
+            self.roots_in(x0, n, foci, (&mut xs[..total], &mut samples[..=total]), out);
+        } else {
+            let (mut xs, mut samples) = (vec![0.0; total], vec![None; total + 1]);
+            self.roots_in(x0, n, foci, (&mut xs, &mut samples), out);
+        }
+    }
+
+    /// [`Periodic::roots`] in the buffers given: room for the sample places, and for their samples and
+    /// one more.
+    fn roots_in(
+        &mut self,
+        x0: f64,
+        n: usize,
+        foci: &[Focus],
+        (xs, samples): (&mut [f64], &mut [Option<Sample>]),
+        out: &mut Vec<f64>,
+    ) {
         let tau = std::f64::consts::TAU;
         let step = tau / n as f64;
-        let mut xs: Vec<f64> = (0..n).map(|k| x0 + step * k as f64).collect();
+        for (k, x) in xs[..n].iter_mut().enumerate() {
+            *x = x0 + step * k as f64;
+        }
+        let mut len = n;
         for f in foci {
             for k in 0..FOCUS_SAMPLES {
                 let u = (k as f64 + 0.5) / FOCUS_SAMPLES as f64 * 2.0 - 1.0;
-                xs.push(x0 + (f.x + FOCUS_REACH * f.w * u - x0).rem_euclid(tau));
+                xs[len] = x0 + (f.x + FOCUS_REACH * f.w * u - x0).rem_euclid(tau);
+                len += 1;
             }
         }
         if !foci.is_empty() {
-            xs.sort_by(f64::total_cmp);
-            xs.dedup_by(|b, a| *b - *a <= 1e-12);
+            // Unstable is enough: equal keys are equal numbers.
+            xs.sort_unstable_by(f64::total_cmp);
+            len = 1;
+            for k in 1..xs.len() {
+                if xs[k] - xs[len - 1] > 1e-12 {
+                    xs[len] = xs[k];
+                    len += 1;
+                }
+            }
         }
-        let mut samples: Vec<Option<Sample>> = xs.iter().map(|&x| self.sample(x)).collect();
+        for (s, &x) in samples.iter_mut().zip(&xs[..len]) {
+            *s = self.sample(x);
+        }
         if let Some(zoom) = self.zoom.as_mut() {
-            let top = samples.iter().flatten().fold(0.0f64, |m, s| m.max(s.g.abs()));
+            let top = samples[..len].iter().flatten().fold(0.0f64, |m, s| m.max(s.g.abs()));
             zoom.small = zoom.tau * top;
         }
-        samples.push(samples[0].map(|s| Sample { x: s.x + tau, ..s }));
-        for w in samples.windows(2) {
+        samples[len] = samples[0].map(|s| Sample { x: s.x + tau, ..s });
+        for w in samples[..=len].windows(2) {
             if let [Some(a), Some(b)] = *w {
                 self.cell(a, b, 0, out);
             }
