@@ -57,7 +57,7 @@ use super::LockedPair;
 use super::Pose;
 use super::fk::{Closure, NewtonOptions};
 use crate::model::RobotModel;
-use chain::Sweep;
+use chain::{Rssr, Sweep};
 pub use reference::assembly_modes_reference;
 use roots::{Periodic, Zoom};
 
@@ -119,10 +119,13 @@ pub fn assembly_modes_with(model: &RobotModel, closure: &Closure, samples: usize
     // Room for the usual counts (every mode twice, a root per mode and loop, two foci per loop) up front.
     let mut candidates: Vec<Pose> = Vec::with_capacity(2 * MAX_MODES);
     let (mut xs, mut foci) = (Vec::with_capacity(2 * MAX_MODES), Vec::with_capacity(4));
-    for lp in &rssr {
-        foci.clear();
-        sweep.rssr_foci(lp, &mut foci);
-        foci.retain(|f| f.w < 2.0 * cell);
+    for (k, lp) in rssr.iter().enumerate() {
+        // The two signs of a full loop pinch at the same places: their foci (two quartics) once.
+        if k == 0 || !matches!(lp, Rssr::Full { .. }) {
+            foci.clear();
+            sweep.rssr_foci(lp, &mut foci);
+            foci.retain(|f| f.w < 2.0 * cell);
+        }
         xs.clear();
         let mut f = |psi: f64| sweep.axis(lp, psi).map(|ax| resultant.at(&ax));
         Periodic { eval: &mut f, double_tol: DOUBLE * resultant.scale(), minima: None, zoom: Some(zoom) }

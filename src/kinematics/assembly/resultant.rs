@@ -78,7 +78,7 @@ impl Resultant {
         let (w3, w4) = (p1 - self.a3, p1 - self.a4);
         let (s3, s4) = (w3.dot(&u), w4.dot(&u));
         let s3_d = p1_d.dot(&u) + w3.dot(&u_d);
-        let s4_d = s3_d + (self.a3 - self.a4).dot(&u_d);
+        let s4_d = s3_d + self.a34.dot(&u_d);
         let (n3, n4, m) = (w3.norm_squared(), w4.norm_squared(), w3.dot(&w4));
         let (n3_d, n4_d) = (2.0 * w3.dot(&p1_d), 2.0 * w4.dot(&p1_d));
         let m_d = 0.5 * (n3_d + n4_d);

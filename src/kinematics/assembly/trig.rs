@@ -10,6 +10,8 @@ const PIO2_LO: f64 = 6.077_100_506_506_192e-11;
 /// `2/π`.
 const TWO_OVER_PI: f64 = std::f64::consts::FRAC_2_PI;
 
+/// `1.5·2⁵²`: added to a number of magnitude below `2⁵¹`, it leaves no fraction bits.
+const ROUNDER: f64 = 6_755_399_441_055_744.0;
 /// fdlibm `__kernel_sin` coefficients.
 const S: [f64; 6] = [
     -1.666_666_666_666_663_2e-1,
@@ -35,7 +37,9 @@ pub(super) fn sin_cos(x: f64) -> (f64, f64) {
     if !x.is_finite() || x.abs() >= 1e5 {
         return x.sin_cos();
     }
-    let k = (x * TWO_OVER_PI).round();
+    // Round to the nearest integer by adding and removing 1.5·2⁵²: one addition each way instead of a call
+    // to the library's `round` (ties go to even; either quadrant is exact there).
+    let k = (x * TWO_OVER_PI + ROUNDER) - ROUNDER;
     let r = (x - k * PIO2_HI) - k * PIO2_LO;
     let z = r * r;
     let sp = S[0] + z * (S[1] + z * (S[2] + z * (S[3] + z * (S[4] + z * S[5]))));
