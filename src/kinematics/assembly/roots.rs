@@ -166,14 +166,15 @@ const MAX_DEPTH: usize = 6;
 /// How much larger than the curvature the samples show `|g''|` is assumed to get within a cell.
 const CURVATURE_MARGIN: f64 = 2.0;
 
-/// A bound on `|g''|` over a cell from its end samples: the cubic Hermite interpolant's curvature at both
-/// ends and the mean curvature, times [`CURVATURE_MARGIN`].
+/// `h²` times a bound on `|g''|` over a cell of width `h` from its end samples: the cubic Hermite
+/// interpolant's curvature at both ends and the mean curvature, times [`CURVATURE_MARGIN`]. Scaled by `h²`
+/// so that the tests of a cell need no division.
 #[inline]
-fn curvature(ga: f64, da: f64, gb: f64, db: f64, h: f64) -> f64 {
-    let chord = 6.0 * (gb - ga) / h;
-    let at_a = (chord - 4.0 * da - 2.0 * db) / h;
-    let at_b = (-chord + 2.0 * da + 4.0 * db) / h;
-    CURVATURE_MARGIN * at_a.abs().max(at_b.abs()).max((db - da).abs() / h)
+fn curvature_h2(ga: f64, da: f64, gb: f64, db: f64, h: f64) -> f64 {
+    let chord = 6.0 * (gb - ga);
+    let at_a = chord - (4.0 * da + 2.0 * db) * h;
+    let at_b = (2.0 * da + 4.0 * db) * h - chord;
+    CURVATURE_MARGIN * at_a.abs().max(at_b.abs()).max((db - da).abs() * h)
 }
 
 /// `g > 0` at both ends of a cell of width `h` with slopes `da`, `db`: true when no root fits in the cell
@@ -181,12 +182,14 @@ fn curvature(ga: f64, da: f64, gb: f64, db: f64, h: f64) -> f64 {
 /// same from `b`, stay positive until they meet.
 #[inline]
 fn root_free(ga: f64, da: f64, gb: f64, db: f64, h: f64) -> bool {
-    let m = curvature(ga, da, gb, db, h);
-    // Both bounds still positive at the middle: each reaches past it (they are concave), no square root.
-    let (half, drop) = (0.5 * h, 0.125 * m * h * h);
+    let mh2 = curvature_h2(ga, da, gb, db, h);
+    // Both bounds still positive at the middle (`M·(h/2)²/2` below the line): each reaches past it (they
+    // are concave), no square root.
+    let (half, drop) = (0.5 * h, 0.125 * mh2);
     if ga + da * half > drop && gb - db * half > drop {
         return true;
     }
+    let m = mh2 / (h * h);
     // How far each bound stays positive: the positive root of −M/2·x² + g'·x + g, cancellation-free.
     let reach = |g: f64, d: f64| {
         let den = (d * d + 2.0 * m * g).sqrt() - d;
@@ -200,8 +203,7 @@ fn root_free(ga: f64, da: f64, gb: f64, db: f64, h: f64) -> bool {
 #[inline]
 fn monotone(a: Sample, b: Sample) -> bool {
     let h = b.x - a.x;
-    let m = curvature(a.g, a.d, b.g, b.d, h);
-    a.d * b.d > 0.0 && a.d.abs() + b.d.abs() > m * h
+    a.d * b.d > 0.0 && (a.d.abs() + b.d.abs()) * h > curvature_h2(a.g, a.d, b.g, b.d, h)
 }
 
 /// The periodic root finder over one function `eval` (value and slope, `None` where undefined).
