@@ -22,8 +22,10 @@
 //!
 //! One level of loops and a cheap chain per sample (one sine–cosine pair, one square root, no frame about
 //! the axis), where the previous sweep ([`assembly_modes_reference`], kept as the tests' reference) followed
-//! eq. (2) as a second level of loops with 96 samples of a dearer chain on each: 0.29–0.31× its time on the
-//! built-in robot (criterion, paired in one run; README "Benchmarks").
+//! eq. (2) as a second level of loops with 96 samples of a dearer chain on each: 0.26–0.29× its time on the
+//! built-in robot (criterion, paired in one run; README "Benchmarks"). Most of a solve is those samples and
+//! the finder's tests between them; the finder allocates nothing per loop, and the polish evaluates each pose
+//! once.
 //!
 //! The finder leaves a cell alone only when its end values and slopes exclude a root (or a second and third
 //! one, for a sign change) under a curvature bound — twice the curvature of the cubic Hermite interpolant;
