@@ -56,6 +56,9 @@ impl Default for NewtonOptions {
     }
 }
 
+/// The six residuals at a pose and their Jacobian w.r.t. a platform twist (zero where not asked for).
+type Linearised = (Vector6<f64>, Matrix6<f64>);
+
 /// A converged pose and how many iterations it took.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FkSolution {
@@ -81,7 +84,7 @@ impl Closure {
 
     /// Residuals and (optionally) the Jacobian w.r.t. the twist `(δt, δω)` applied by [`Pose::perturbed`].
     #[inline]
-    fn evaluate(&self, model: &RobotModel, pose: &Pose, jacobian: bool) -> (Vector6<f64>, Matrix6<f64>) {
+    fn evaluate(&self, model: &RobotModel, pose: &Pose, jacobian: bool) -> Linearised {
         self.evaluate_with(model, pose, jacobian, &self.plane_normals())
     }
 
@@ -93,7 +96,7 @@ impl Closure {
         pose: &Pose,
         jacobian: bool,
         normals: &[Vector3<f64>; 2],
-    ) -> (Vector6<f64>, Matrix6<f64>) {
+    ) -> Linearised {
         let mut r = Vector6::zeros();
         let mut j = Matrix6::zeros();
         let mut row = |k: usize, dir: Vector3<f64>, arm: Vector3<f64>| {
@@ -164,10 +167,10 @@ impl Closure {
         &self,
         model: &RobotModel,
         mut pose: Pose,
-        mut rj: (Vector6<f64>, Matrix6<f64>),
+        mut rj: Linearised,
         normals: &[Vector3<f64>; 2],
         options: &NewtonOptions,
-    ) -> Result<(FkSolution, (Vector6<f64>, Matrix6<f64>)), FkFailure> {
+    ) -> Result<(FkSolution, Linearised), FkFailure> {
         let length = model.characteristic_length();
         let mut residual = f64::INFINITY;
         for it in 0..=options.max_iterations {
