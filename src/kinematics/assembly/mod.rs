@@ -22,8 +22,10 @@
 //!
 //! One level of loops and a cheap chain per sample (one sine–cosine pair, one square root, no frame about
 //! the axis), where the previous sweep ([`assembly_modes_reference`], kept as the tests' reference) followed
-//! eq. (2) as a second level of loops with 96 samples of a dearer chain on each: 0.29–0.31× its time on the
-//! built-in robot (criterion, paired in one run; README "Benchmarks").
+//! eq. (2) as a second level of loops with 96 samples of a dearer chain on each: 0.26–0.29× its time on the
+//! built-in robot (criterion, paired in one run; README "Benchmarks"). Most of a solve is those samples and
+//! the finder's tests between them; the finder allocates nothing per loop, and the polish evaluates each pose
+//! once.
 //!
 //! The finder leaves a cell alone only when its end values and slopes exclude a root (or a second and third
 //! one, for a sign change) under a curvature bound — twice the curvature of the cubic Hermite interpolant;
@@ -57,7 +59,7 @@ use super::LockedPair;
 use super::Pose;
 use super::fk::{Closure, NewtonOptions};
 use crate::model::RobotModel;
-use chain::Sweep;
+use chain::{Rssr, Sweep};
 pub use reference::assembly_modes_reference;
 use roots::{Periodic, Zoom};
 
@@ -116,12 +118,16 @@ pub fn assembly_modes_with(model: &RobotModel, closure: &Closure, samples: usize
     let base = (samples / 4).max(samples.min(BASE_SAMPLES));
     let zoom = Zoom { cell, tau: ZOOM, small: 0.0 };
     let tol = GATE * model.characteristic_length();
-    let mut candidates: Vec<Pose> = Vec::new();
-    let (mut xs, mut foci) = (Vec::new(), Vec::new());
-    for lp in &rssr {
-        foci.clear();
-        sweep.rssr_foci(lp, &mut foci);
-        foci.retain(|f| f.w < 2.0 * cell);
+    // Room for the usual counts (every mode twice, a root per mode and loop, two foci per loop) up front.
+    let mut candidates: Vec<Pose> = Vec::with_capacity(2 * MAX_MODES);
+    let (mut xs, mut foci) = (Vec::with_capacity(2 * MAX_MODES), Vec::with_capacity(4));
+    for (k, lp) in rssr.iter().enumerate() {
+        // The two signs of a full loop pinch at the same places: their foci (two quartics) once.
+        if k == 0 || !matches!(lp, Rssr::Full { .. }) {
+            foci.clear();
+            sweep.rssr_foci(lp, &mut foci);
+            foci.retain(|f| f.w < 2.0 * cell);
+        }
         xs.clear();
         let mut f = |psi: f64| sweep.axis(lp, psi).map(|ax| resultant.at(&ax));
         Periodic { eval: &mut f, double_tol: DOUBLE * resultant.scale(), minima: None, zoom: Some(zoom) }
@@ -144,13 +150,9 @@ pub(super) fn polish_and_merge(
     // Then to rounding: next to a singularity a residual of 1e-13 still leaves the pose 1e-13/inv_cond off.
     let finish = NewtonOptions { tolerance: 1e-15, max_iterations: 3, max_step: 1e-6 };
     let length = model.characteristic_length();
-    let mut modes: Vec<AssemblyMode> = Vec::new();
+    let mut modes: Vec<AssemblyMode> = Vec::with_capacity(candidates.len().min(MAX_MODES));
     for seed in candidates {
-        let pose = match closure.solve_near(model, seed, &options) {
-            Ok(s) => closure.solve_near(model, &s.pose, &finish).map_or(s.pose, |f| f.pose),
-            Err(_) => *seed,
-        };
-        let residual = closure.residual(model, &pose).amax();
+        let (pose, residual) = closure.polish(model, seed, &options, &finish);
         if residual.is_nan() || residual >= 1e-10 {
             continue;
         }
