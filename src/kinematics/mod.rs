@@ -32,7 +32,7 @@ pub use pair::{LockedPair, ParsePairError};
 pub use crate::geometry::{POSE_LIMITS, Pose, PoseError, wrap_angle};
 pub use load::check_home_closes;
 pub use report::{FkPose, FkReport, IkReport, InputError, SingularityReport, reachable};
-pub use singularity::{Singularity, k_parameters, objective_n, singularity};
+pub use singularity::{Singularity, k_parameters, objective_n, paper_n, singularity};
 pub use statics::{
     Forces, ForcesReport, GRAVITY, LegPeaks, Limit, Load, LoadError, MAX_OFFSET, MAX_PAYLOAD, MAX_WRENCH,
     PairForces, PayloadRange, Rated, SINGULAR_PIVOT, Statics, Uses, payload_range, payload_range_with,

@@ -12,8 +12,8 @@
 //! - The line matrix (SPEC §2): `line_det` (m³) and the normalised `inv_cond` ∈ [0, 1], the one the
 //!   planner uses for thresholds and heatmaps: frame-independent, role-independent, unit-consistent.
 
-use super::{LockedPair, Pose, leg_states, line_matrix};
-use crate::model::RobotModel;
+use super::{LegState, LockedPair, Pose, leg_states, line_matrix};
+use crate::model::{LEGS, RobotModel};
 use nalgebra::{Matrix2, Vector3};
 
 /// All singularity measures at one pose.
@@ -42,7 +42,7 @@ const RSSR_EPS: f64 = 1e-9;
 pub fn singularity(model: &RobotModel, pose: &Pose, pair: LockedPair) -> Singularity {
     let legs = leg_states(model, pose);
     let lm = line_matrix(&legs, &pose.translation, pair, model.characteristic_length());
-    let m = paper_matrix(model, pose, pair);
+    let m = paper_matrix(model, &legs, pair);
     let rssr_singular = matches!(m, Err(PaperBreakdown::Rssr));
     let m = m.ok();
     let (k1, k2, n) = match m {
@@ -53,6 +53,14 @@ pub fn singularity(model: &RobotModel, pose: &Pose, pair: LockedPair) -> Singula
         None => (None, None, None),
     };
     Singularity { m, k1, k2, n, rssr_singular, line_det: lm.determinant(), inv_cond: lm.inverse_condition() }
+}
+
+/// The paper's `n` (eq. 25) alone, as [`singularity`] gives it (`None` where it is undefined), without the
+/// line matrix's SVD and determinant: what a maneuver's cost needs, twice per valid maneuver.
+pub fn paper_n(model: &RobotModel, pose: &Pose, pair: LockedPair) -> Option<f64> {
+    let m = paper_matrix(model, &leg_states(model, pose), pair).ok()?;
+    let (k1, k2) = k_parameters(&m);
+    Some(objective_n(k1, k2))
 }
 
 /// `k1`, `k2` of eq. (24) from the columns of `m`.
@@ -77,8 +85,11 @@ enum PaperBreakdown {
 }
 
 /// The matrix `m` of eq. (22), by eqs. (13)–(21).
-fn paper_matrix(model: &RobotModel, pose: &Pose, pair: LockedPair) -> Result<Matrix2<f64>, PaperBreakdown> {
-    let legs = leg_states(model, pose);
+fn paper_matrix(
+    model: &RobotModel,
+    legs: &[LegState; LEGS],
+    pair: LockedPair,
+) -> Result<Matrix2<f64>, PaperBreakdown> {
     let [i, j] = pair.locked();
     let [k, l] = pair.released();
     let (s1, s2, s3, s4) = (&legs[i], &legs[j], &legs[k], &legs[l]);

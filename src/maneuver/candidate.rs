@@ -31,6 +31,9 @@ pub struct Valid {
     pub via: Configuration,
     /// The price ([`super::CostKind`]); finite.
     pub cost: f64,
+    /// The paper's `1/n` at the via pose (eq. 25, the worse of the two locked pairs; infinite where `n` is
+    /// undefined): the price itself with the paper's cost, computed once.
+    pub paper_cost: f64,
     /// Smallest margin (inverse condition number of the line matrix) along both motions.
     pub min_margin: f64,
     /// Tracking steps of both motions.

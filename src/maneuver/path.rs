@@ -8,7 +8,7 @@
 use super::Status;
 use crate::kinematics::{
     Closure, LegPeaks, LegState, LineMatrix, Load, LockedPair, NewtonOptions, Pose, Statics, first_violation,
-    leg_states, line_matrix, statics_with,
+    leg_state, leg_states, line_matrix, statics_with,
 };
 use crate::model::{LEGS, RobotModel};
 
@@ -97,11 +97,12 @@ fn check_pose(
     peaks: &mut LegPeaks,
     visit: &mut dyn FnMut(&Visit),
 ) -> Result<(f64, f64), Status> {
-    let mut legs = leg_states(model, pose);
     // Locked legs keep their plane: their theta is measured in it (it may pass π/2 there).
-    for (s, k) in closure.pair.locked().into_iter().enumerate() {
-        legs[k] = crate::kinematics::leg_state(&model.legs[k], legs[k].point, Some(closure.phi[s]));
-    }
+    let locked = closure.pair.locked();
+    let legs: [LegState; LEGS] = std::array::from_fn(|k| {
+        let plane = locked.iter().position(|&l| l == k).map(|s| closure.phi[s]);
+        leg_state(&model.legs[k], pose.transform(&model.legs[k].platform_anchor), plane)
+    });
     if let Some(v) = first_violation(model, pose, &legs) {
         return Err(if v.is_collision() { Status::Collision } else { Status::JointLimits });
     }

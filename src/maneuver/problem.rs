@@ -6,7 +6,7 @@ use super::options::{CostKind, ManeuverOptions};
 use super::path::{Drive, Motion, PathOptions, drive};
 use super::via::ViaTarget;
 use super::{Order, Status};
-use crate::kinematics::{LockedPair, Pose, singularity};
+use crate::kinematics::{LockedPair, Pose, paper_n};
 use crate::model::RobotModel;
 
 /// One order's via-pose problem: what every search needs.
@@ -25,12 +25,17 @@ impl Problem<'_> {
         let (model, order) = (self.model, self.order);
         let (m1, m2) = valid_path(model, order, self.start, via, self.goal, &self.opts.path)?;
         let min_margin = m1.min_margin.min(m2.min_margin);
-        let price = cost(model, order, &via.pose, min_margin, self.opts.cost);
+        let paper = paper_cost(model, order, &via.pose);
+        let price = match self.opts.cost {
+            CostKind::Paper => paper,
+            CostKind::Path => 1.0 / min_margin,
+        };
         if !price.is_finite() {
             return Err(Status::Singular);
         }
         let peaks = m1.peaks.merge(&m2.peaks);
-        Ok(Valid { via: *via, cost: price, min_margin, steps: m1.steps + m2.steps, peaks })
+        let steps = m1.steps + m2.steps;
+        Ok(Valid { via: *via, cost: price, paper_cost: paper, min_margin, steps, peaks })
     }
 
     /// [`Self::evaluate`] as an outcome.
@@ -83,19 +88,11 @@ pub(super) fn motions(
     ]
 }
 
-/// The price of a valid maneuver through `via` with the smallest margin `min_margin` along its path.
-fn cost(model: &RobotModel, order: Order, via: &Pose, min_margin: f64, kind: CostKind) -> f64 {
-    match kind {
-        CostKind::Paper => paper_cost(model, order, via),
-        CostKind::Path => 1.0 / min_margin,
-    }
-}
-
 /// The paper's cost of a maneuver: `1/n` (eq. 25) at the via pose, the worse of the two locked pairs that
 /// meet there (infinite where `n` is undefined).
 pub fn paper_cost(model: &RobotModel, order: Order, via: &Pose) -> f64 {
     [order.first, order.second]
         .iter()
-        .map(|p| singularity(model, via, *p).n.map_or(f64::INFINITY, |n| 1.0 / n))
+        .map(|p| paper_n(model, via, *p).map_or(f64::INFINITY, |n| 1.0 / n))
         .fold(0.0, f64::max)
 }

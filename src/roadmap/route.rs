@@ -6,7 +6,7 @@
 
 use super::objective::{LegCost, Objective, SwitchTiming, Tally};
 use crate::kinematics::{Load, Pose};
-use crate::maneuver::{Candidate, Configuration, Order, Valid, paper_cost};
+use crate::maneuver::{Candidate, Configuration, Order, Valid};
 use crate::model::RobotModel;
 
 /// One maneuver of a route, in the direction it is driven.
@@ -65,7 +65,7 @@ impl RouteLeg {
             via: via.pose,
             to: to.pose,
             cost: valid.cost,
-            paper_cost: paper_cost(model, order, &via.pose).min(UNDEFINED_COST),
+            paper_cost: valid.paper_cost.min(UNDEFINED_COST),
             margin: valid.min_margin,
             drive_time: model.drive_duration(&from.lengths, &via.lengths)
                 + model.drive_duration(&via.lengths, &to.lengths),
