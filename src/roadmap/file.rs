@@ -30,6 +30,7 @@ use super::{BuildOptions, Edge, Neighbours, Node, NodeKind, Roadmap, RoadmapGrap
 use crate::kinematics::Pose;
 use crate::maneuver::{CostKind, ManeuverOptions, Order, PathOptions, ViaMethod, ViaSearch};
 use nalgebra::{Matrix3, Rotation3, Vector3};
+use petgraph::graph::NodeIndex;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
@@ -414,24 +415,36 @@ fn check_format(bytes: &[u8]) -> Result<(), RoadmapFileError> {
     }
 }
 
-/// Checks the digest and returns the content it covers.
-fn sealed(bytes: &[u8]) -> Result<&[u8], RoadmapFileError> {
-    let damaged = |m: &str| RoadmapFileError::Damaged(m.into());
-    let Some(body_len) = bytes.len().checked_sub(32).filter(|n| *n >= MAGIC.len() + 4) else {
-        return Err(damaged("cut short"));
-    };
-    let (body, digest) = bytes.split_at(body_len);
-    if Sha256::digest(body).as_slice() != digest {
-        return Err(damaged("its digest does not match its content"));
+/// The body (what the digest covers) and the digest; `Damaged` when the file is too short for both.
+fn split_digest(bytes: &[u8]) -> Result<(&[u8], &[u8]), RoadmapFileError> {
+    match bytes.len().checked_sub(32).filter(|n| *n >= MAGIC.len() + 4) {
+        Some(body_len) => Ok(bytes.split_at(body_len)),
+        None => Err(RoadmapFileError::Damaged("cut short".into())),
     }
-    Ok(&body[MAGIC.len()..])
 }
 
 /// Reads a roadmap file and checks that it was built for the robot whose hash is `model_hash`: the format,
 /// the digest, the robot, then that the content holds together.
+///
+/// The digest is computed on one thread while the content is decoded on another (the decoder is bounded
+/// by what is there, whatever the bytes say); a digest that does not match wins over whatever the decoding
+/// found, exactly as if it had been checked first.
 pub fn from_bytes(bytes: &[u8], model_hash: &str) -> Result<Roadmap, RoadmapFileError> {
     check_format(bytes)?;
-    let mut r = Reader { bytes: sealed(bytes)? };
+    let (body, digest) = split_digest(bytes)?;
+    let (sealed, roadmap) = rayon::join(
+        || Sha256::digest(body).as_slice() == digest,
+        || decode(&body[MAGIC.len()..], model_hash),
+    );
+    if !sealed {
+        return Err(RoadmapFileError::Damaged("its digest does not match its content".into()));
+    }
+    roadmap
+}
+
+/// The content after the magic line, digest not included.
+fn decode(content: &[u8], model_hash: &str) -> Result<Roadmap, RoadmapFileError> {
+    let mut r = Reader { bytes: content };
     let len = r.u32()? as usize;
     let header: Header = serde_json::from_slice(r.take(len)?)
         .map_err(|e| RoadmapFileError::Inconsistent(format!("header: {e}")))?;
@@ -489,23 +502,26 @@ fn read_edges(
     cost: CostKind,
     graph: &mut RoadmapGraph,
 ) -> Result<(), RoadmapFileError> {
+    let connections = read_connections(r, h)?;
+    // Every column is checked whole, in file order, before any edge is made: the first problem reported is
+    // the one a column-by-column reading meets first, and the edges go straight into the graph.
     let bad = |m: String| RoadmapFileError::Inconsistent(m);
-    let mut ends = Vec::with_capacity(h.edges.min(r.bytes.len()));
-    for c in 0..h.connections {
-        let (a, b) = (r.u32()? as usize, r.u32()? as usize);
-        let count = r.take(1)?[0];
-        if a >= h.nodes || b >= h.nodes || a == b || count == 0 {
-            return Err(bad(format!(
-                "connection {c} joins nodes {a} and {b} of {} with {count} edges",
-                h.nodes
-            )));
-        }
-        ends.extend(std::iter::repeat_n((a, b), count as usize));
-    }
-    if ends.len() != h.edges {
-        return Err(bad(format!("the connections hold {} edges, the header says {}", ends.len(), h.edges)));
-    }
     let orders = r.take(h.edges)?;
+    if let Some((k, o)) = orders.iter().enumerate().find(|(_, o)| **o as usize >= Order::ALL.len()) {
+        return Err(bad(format!("edge {k} has order {o} of 6")));
+    }
+    let mut columns = Vec::with_capacity(cols.len());
+    for c in cols {
+        let column = r.take(h.edges.checked_mul(8).ok_or_else(too_many)?)?;
+        if let Some((k, v)) = f64s_of(column).enumerate().find(|(_, v)| !(v.is_finite() && *v >= 0.0)) {
+            return Err(bad(format!("edge {k} has {} {v}, not a finite number ≥ 0", c.name)));
+        }
+        columns.push((c, column));
+    }
+    let vias = r.take(h.edges.checked_mul(24).ok_or_else(too_many)?)?;
+    if let Some(k) = vias.chunks_exact(24).position(|v| via_of(v).iter().any(|x| !x.is_finite())) {
+        return Err(bad(format!("edge {k} has a via pose that is not finite")));
+    }
     let blank = Edge {
         order: Order::ALL[0],
         via: Pose::from_array([0.0; 6]),
@@ -516,37 +532,63 @@ fn read_edges(
         force_use: 0.0,
         brake_use: 0.0,
     };
-    let mut edges: Vec<Edge> = Vec::with_capacity(h.edges);
-    for (k, o) in orders.iter().enumerate() {
-        let order =
-            *Order::ALL.get(*o as usize).ok_or_else(|| bad(format!("edge {k} has order {o} of 6")))?;
-        edges.push(Edge { order, ..blank });
-    }
-    for c in cols {
-        for (k, (e, v)) in edges.iter_mut().zip(r.f64s(h.edges)?).enumerate() {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(bad(format!("edge {k} has {} {v}, not a finite number ≥ 0", c.name)));
-            }
-            (c.set)(e, v);
+    let ends = connections.chunks_exact(9).flat_map(|c| {
+        let node =
+            |at: usize| NodeIndex::new(u32::from_le_bytes(c[at..at + 4].try_into().expect("four")) as usize);
+        std::iter::repeat_n((node(0), node(4)), c[8] as usize)
+    });
+    for (k, (a, b)) in ends.enumerate() {
+        let mut e = Edge { order: Order::ALL[orders[k] as usize], ..blank };
+        for (c, column) in &columns {
+            (c.set)(&mut e, f64::from_le_bytes(column[8 * k..8 * k + 8].try_into().expect("eight bytes")));
         }
-    }
-    if cost == CostKind::Paper {
-        edges.iter_mut().for_each(|e| e.paper_cost = e.cost.min(UNDEFINED_COST));
-    }
-    let vias = r.take(h.edges.checked_mul(24).ok_or_else(too_many)?)?;
-    for (k, (e, via)) in edges.iter_mut().zip(vias.chunks_exact(24)).enumerate() {
-        let v: [f64; 6] = std::array::from_fn(|i| {
-            f64::from(f32::from_le_bytes(via[4 * i..4 * i + 4].try_into().expect("four bytes")))
-        });
-        if v.iter().any(|x| !x.is_finite()) {
-            return Err(bad(format!("edge {k} has a via pose that is not finite")));
+        if cost == CostKind::Paper {
+            e.paper_cost = e.cost.min(UNDEFINED_COST);
         }
-        e.via = Pose::from_array(v);
-    }
-    for ((a, b), e) in ends.into_iter().zip(edges) {
-        graph.add_edge(petgraph::graph::NodeIndex::new(a), petgraph::graph::NodeIndex::new(b), e);
+        e.via = Pose::from_array(via_of(&vias[24 * k..24 * k + 24]));
+        graph.add_edge(a, b, e);
     }
     Ok(())
+}
+
+/// The connections' bytes (9 a connection), each checked in order: its nodes exist and differ, it has
+/// edges, and they add up to the header's count.
+fn read_connections<'a>(r: &mut Reader<'a>, h: &Header) -> Result<&'a [u8], RoadmapFileError> {
+    let bad = |m: String| RoadmapFileError::Inconsistent(m);
+    let available = h.connections.min(r.bytes.len() / 9);
+    let mut edges = 0usize;
+    for (c, b) in r.bytes[..9 * available].chunks_exact(9).enumerate() {
+        let (a, t) = (
+            u32::from_le_bytes(b[..4].try_into().expect("four")),
+            u32::from_le_bytes(b[4..8].try_into().expect("four")),
+        );
+        let (a, t, count) = (a as usize, t as usize, b[8]);
+        if a >= h.nodes || t >= h.nodes || a == t || count == 0 {
+            return Err(bad(format!(
+                "connection {c} joins nodes {a} and {t} of {} with {count} edges",
+                h.nodes
+            )));
+        }
+        edges += count as usize;
+    }
+    // A count too large for any file reads as one the content is too short for, as reading one by one would.
+    let connections = r.take(h.connections.checked_mul(9).unwrap_or(usize::MAX))?;
+    if edges != h.edges {
+        return Err(bad(format!("the connections hold {edges} edges, the header says {}", h.edges)));
+    }
+    Ok(connections)
+}
+
+/// Little-endian f64s.
+fn f64s_of(bytes: &[u8]) -> impl Iterator<Item = f64> + '_ {
+    bytes.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("eight bytes")))
+}
+
+/// A via pose's six single-precision numbers.
+fn via_of(via: &[u8]) -> [f64; 6] {
+    std::array::from_fn(|i| {
+        f64::from(f32::from_le_bytes(via[4 * i..4 * i + 4].try_into().expect("four bytes")))
+    })
 }
 
 /// The name of a roadmap built for the robot `model_hash` with `opts` in this format: the hex SHA-256 of the
