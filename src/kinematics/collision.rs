@@ -27,9 +27,27 @@ pub fn leg_clearance(model: &RobotModel, legs: &[LegState; LEGS], a: usize, b: u
     axis_distance(model, legs, a, b) - model.legs[a].radius - model.legs[b].radius
 }
 
+/// A lower bound of the distance between the axes of legs `a` and `b`: the distance between the lines
+/// through them (two segments are never closer than their lines). `None` where the lines are too close to
+/// parallel for it to be computed to within 1e-12 m.
+#[inline]
+fn line_distance(model: &RobotModel, legs: &[LegState; LEGS], a: usize, b: usize) -> Option<f64> {
+    let (ua, ub) = (legs[a].point - model.legs[a].base_anchor, legs[b].point - model.legs[b].base_anchor);
+    let n = ua.cross(&ub);
+    let sin_norm = n.norm();
+    (sin_norm > 1e-3 * ua.norm() * ub.norm())
+        .then(|| (model.legs[b].base_anchor - model.legs[a].base_anchor).dot(&n).abs() / sin_norm)
+}
+
 /// `Some(distance between the leg axes)` when the capsules of legs `a` and `b` touch.
 #[inline]
 pub fn legs_collide(model: &RobotModel, legs: &[LegState; LEGS], a: usize, b: usize) -> Option<f64> {
+    let reach = model.legs[a].radius + model.legs[b].radius;
+    // Lines further apart than the radii (with room for rounding): the segments are too, so the exact
+    // query below would say the same. It runs at every tracking step, for six pairs.
+    if line_distance(model, legs, a, b).is_some_and(|l| l > reach + 1e-9) {
+        return None;
+    }
     let d = axis_distance(model, legs, a, b);
     (d <= model.legs[a].radius + model.legs[b].radius).then_some(d)
 }
