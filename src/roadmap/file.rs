@@ -572,7 +572,7 @@ fn read_connections<'a>(r: &mut Reader<'a>, h: &Header) -> Result<&'a [u8], Road
         edges += count as usize;
     }
     // A count too large for any file reads as one the content is too short for, as reading one by one would.
-    let connections = r.take(h.connections.checked_mul(9).unwrap_or(usize::MAX))?;
+    let connections = r.take(h.connections.saturating_mul(9))?;
     if edges != h.edges {
         return Err(bad(format!("the connections hold {edges} edges, the header says {}", h.edges)));
     }
