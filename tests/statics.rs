@@ -6,7 +6,9 @@
 
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
 use proptest::prelude::*;
-use rbrps::kinematics::{Forces, GRAVITY, Load, LockedPair, Pose, Statics, leg_states, line_matrix, statics};
+use rbrps::kinematics::{
+    Forces, GRAVITY, Load, LockedPair, Pose, Statics, leg_states, line_matrix, statics, statics_signed,
+};
 use rbrps::model::{Inertial, LEGS, RobotModel};
 
 fn builtin() -> &'static RobotModel {
@@ -183,6 +185,21 @@ proptest! {
         let (act, brake, _) = independent(m, &pose, pair, &load, &Vector3::from(q));
         prop_assert!(close(&f.actuator, &act, 1e-9), "{:?} vs {:?}", f.actuator, act);
         prop_assert!(close(&f.brake, &brake, 1e-9), "{:?} vs {:?}", f.brake, brake);
+    }
+
+    /// The determinant's sign that `statics_signed` gives ValidPath from its factorisation is the line
+    /// matrix's own, wherever the path check's margin floor (0.02) lets a pose through, and the forces are
+    /// those of `statics`.
+    #[test]
+    fn the_signed_statics_give_the_line_matrix_sign(pose in a_pose(), p in 0usize..6, load in a_load()) {
+        let m = builtin();
+        let pair = LockedPair::ALL[p];
+        let legs = leg_states(m, &pose);
+        let lm = line_matrix(&legs, &pose.translation, pair, m.characteristic_length());
+        prop_assume!(lm.inverse_condition() >= 0.02);
+        let (s, sign) = statics_signed(m, &pose, &legs, &lm, pair, &load);
+        prop_assert_eq!(sign, lm.determinant().signum());
+        prop_assert_eq!(s, statics(m, &pose, pair, &load));
     }
 
     /// The forces rebuilt from what the statics report (the actuator force along the slide, the brake torque

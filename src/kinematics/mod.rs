@@ -36,6 +36,6 @@ pub use singularity::{PaperMeasures, Singularity, k_parameters, objective_n, pap
 pub use statics::{
     Forces, ForcesReport, GRAVITY, LegPeaks, Limit, Load, LoadError, MAX_OFFSET, MAX_PAYLOAD, MAX_WRENCH,
     PairForces, PayloadRange, Rated, SINGULAR_PIVOT, Statics, Uses, payload_range, payload_range_with,
-    statics, statics_with,
+    statics, statics_signed, statics_with,
 };
 pub use track::PoseTracker;

@@ -8,7 +8,7 @@
 use super::Status;
 use crate::kinematics::{
     Closure, LegPeaks, LegState, LineMatrix, Load, LockedPair, NewtonOptions, Pose, Statics, first_violation,
-    leg_state, leg_states, line_matrix, statics_with,
+    leg_state, leg_states, line_matrix, statics_signed,
 };
 use crate::model::{LEGS, RobotModel};
 
@@ -111,19 +111,22 @@ fn check_pose(
     if m < opts.singular_threshold {
         return Err(Status::Singular);
     }
-    if opts.forces {
-        match statics_with(model, pose, &legs, &lm, closure.pair, &opts.load) {
-            Statics::Held(f) => {
+    let sign = if opts.forces {
+        match statics_signed(model, pose, &legs, &lm, closure.pair, &opts.load) {
+            (Statics::Held(f), sign) => {
                 peaks.add(&f);
                 if !f.uses(model).within(opts.max_use) {
                     return Err(Status::Overload);
                 }
+                sign
             }
-            Statics::Singular => return Err(Status::Singular),
+            (Statics::Singular, _) => return Err(Status::Singular),
         }
-    }
+    } else {
+        lm.determinant().signum()
+    };
     visit(&Visit { pose, legs: &legs, lines: &lm, pair: closure.pair });
-    Ok((m, lm.determinant().signum()))
+    Ok((m, sign))
 }
 
 /// One motion of a maneuver: `pair` locked at `phi`, lengths `from` → `to`, from `start` to `end`.

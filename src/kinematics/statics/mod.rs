@@ -122,10 +122,27 @@ pub fn statics_with(
     pair: LockedPair,
     load: &Load,
 ) -> Statics {
-    let Some(system) = System::new(lm) else { return Statics::Singular };
+    statics_signed(model, pose, legs, lm, pair, load).0
+}
+
+/// [`statics_with`], and the sign of the line matrix's determinant from the same factorisation (0 at a
+/// singularity): ValidPath needs both at every step, and this saves it a second 6×6 LU. Away from a
+/// singularity (the path check's margin floor keeps the condition number below 10²) the sign is that of
+/// [`LineMatrix::determinant`]: the two factorisations differ by rounding only.
+#[inline]
+pub fn statics_signed(
+    model: &RobotModel,
+    pose: &Pose,
+    legs: &[LegState; LEGS],
+    lm: &LineMatrix,
+    pair: LockedPair,
+    load: &Load,
+) -> (Statics, f64) {
+    let Some(system) = System::new(lm) else { return (Statics::Singular, 0.0) };
     let (rhs, axial) = right_hand_side(model, pose, legs, load);
     let x = system.solve(rhs);
-    Statics::Held(forces(model, legs, pair, &x, &axial))
+    // det(Mᵀ with its moment rows over the length) = det(M) / length³: the same sign.
+    (Statics::Held(forces(model, legs, pair, &x, &axial)), system.lu.determinant().signum())
 }
 
 /// The scaled, factored system `Mᵀ x = b`.
