@@ -42,13 +42,11 @@ impl LineMatrix {
     /// tracker's threshold checks, which run at every step; reports use the SVD.
     pub fn inverse_condition_fast(&self) -> f64 {
         let m = self.scaled();
-        let e = (m.transpose() * m).symmetric_eigenvalues();
-        let (lo, hi) = e.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &v| (lo.min(v), hi.max(v)));
-        if hi > 0.0 { (lo.max(0.0) / hi).sqrt() } else { 0.0 }
+        inverse_condition_of_gram(m.transpose() * m).0
     }
 
     /// The matrix with its moment columns divided by the characteristic length.
-    fn scaled(&self) -> Matrix6<f64> {
+    pub fn scaled(&self) -> Matrix6<f64> {
         let mut m = self.matrix;
         for r in 0..6 {
             for c in 3..6 {
@@ -57,6 +55,14 @@ impl LineMatrix {
         }
         m
     }
+}
+
+/// [`LineMatrix::inverse_condition_fast`] from the Gram matrix `MᵀM` of the scaled matrix, with the
+/// extreme eigenvalues `(λ_min, λ_max)` it divides.
+pub fn inverse_condition_of_gram(gram: Matrix6<f64>) -> (f64, (f64, f64)) {
+    let e = gram.symmetric_eigenvalues();
+    let (lo, hi) = e.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+    (if hi > 0.0 { (lo.max(0.0) / hi).sqrt() } else { 0.0 }, (lo, hi))
 }
 
 #[inline]

@@ -26,7 +26,7 @@ pub use ik::{
     InversePosition, LegState, Violation, first_violation, inverse_position, leg_lengths, leg_state,
     leg_states,
 };
-pub use lines::{LineMatrix, line_matrix};
+pub use lines::{LineMatrix, inverse_condition_of_gram, line_matrix};
 pub use pair::{LockedPair, ParsePairError};
 // The pose lives below the model and the kinematics (the model's home is one); re-exported where it is used.
 pub use crate::geometry::{POSE_LIMITS, Pose, PoseError, wrap_angle};

@@ -11,6 +11,7 @@ mod best;
 mod candidate;
 mod curve;
 mod heights;
+mod lowest;
 mod names;
 mod options;
 mod order;

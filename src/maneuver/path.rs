@@ -6,6 +6,7 @@
 //! starts the next, so both pairs are checked there: the old one holds until its brakes release.
 
 use super::Status;
+use super::lowest::Lowest;
 use crate::kinematics::{
     Closure, LegPeaks, LegState, LineMatrix, Load, LockedPair, NewtonOptions, Pose, Statics, first_violation,
     leg_state, leg_states, line_matrix, statics_signed,
@@ -86,17 +87,17 @@ pub struct Visit<'a> {
     pub pair: LockedPair,
 }
 
-/// Checks one pose of a motion; `Err(status)` on the first problem, else the margin and the sign of the
-/// line determinant (one line matrix serves all three), with the forces taken into `peaks`.
+/// Checks one pose of a motion; `Err(status)` on the first problem, else the sign of the line determinant
+/// (one line matrix serves all three), with the margin taken into `lowest` and the forces into `peaks`.
 #[inline]
 fn check_pose(
     model: &RobotModel,
     pose: &Pose,
     closure: &Closure,
     opts: &PathOptions,
-    peaks: &mut LegPeaks,
+    (lowest, peaks): (&mut Lowest, &mut LegPeaks),
     visit: &mut dyn FnMut(&Visit),
-) -> Result<(f64, f64), Status> {
+) -> Result<f64, Status> {
     // Locked legs keep their plane: their theta is measured in it (it may pass π/2 there).
     let locked = closure.pair.locked();
     let legs: [LegState; LEGS] = std::array::from_fn(|k| {
@@ -107,8 +108,8 @@ fn check_pose(
         return Err(if v.is_collision() { Status::Collision } else { Status::JointLimits });
     }
     let lm = line_matrix(&legs, &pose.translation, closure.pair, model.characteristic_length());
-    let m = lm.inverse_condition_fast();
-    if m < opts.singular_threshold {
+    // A step `lowest` skips lies provably above the smallest margin so far, which passed the floor.
+    if lowest.step(&lm).is_some_and(|m| m < opts.singular_threshold) {
         return Err(Status::Singular);
     }
     let sign = if opts.forces {
@@ -126,7 +127,7 @@ fn check_pose(
         lm.determinant().signum()
     };
     visit(&Visit { pose, legs: &legs, lines: &lm, pair: closure.pair });
-    Ok((m, sign))
+    Ok(sign)
 }
 
 /// One motion of a maneuver: `pair` locked at `phi`, lengths `from` → `to`, from `start` to `end`.
@@ -163,8 +164,8 @@ pub fn drive_visiting(
     let newton = NewtonOptions { tolerance: 1e-11, max_iterations: 8, max_step: 0.02 };
     let length = model.characteristic_length();
     let mut closure = Closure { pair, phi, lengths: *from };
-    let mut peaks = LegPeaks::default();
-    let (mut min_margin, sign0) = check_pose(model, start, &closure, opts, &mut peaks, visit)?;
+    let (mut lowest, mut peaks) = (Lowest::default(), LegPeaks::default());
+    let sign0 = check_pose(model, start, &closure, opts, (&mut lowest, &mut peaks), visit)?;
     let span = (0..LEGS).map(|k| (to[k] - from[k]).abs()).fold(0.0, f64::max);
     let mut ds = if span > 0.0 { (opts.max_length_step / span).min(1.0) } else { 1.0 };
     let (mut s, mut pose, mut steps) = (0.0f64, *start, 0usize);
@@ -181,13 +182,12 @@ pub fn drive_visiting(
         });
         match ok {
             Some(sol) => {
-                let (m, sign) = check_pose(model, &sol.pose, &closure, opts, &mut peaks, visit)?;
+                let sign = check_pose(model, &sol.pose, &closure, opts, (&mut lowest, &mut peaks), visit)?;
                 if sign != sign0 {
                     // The determinant changed sign without the margin dropping below the threshold:
                     // the tracker stepped over to another assembly mode.
                     return Err(Status::BranchJump);
                 }
-                min_margin = min_margin.min(m);
                 last = Some((pose, next - s));
                 pose = sol.pose;
                 s = next;
@@ -205,7 +205,7 @@ pub fn drive_visiting(
     if pose.distance(expected_end, length) > opts.end_tolerance {
         return Err(Status::BranchJump);
     }
-    Ok(Motion { end: pose, min_margin, steps, peaks })
+    Ok(Motion { end: pose, min_margin: lowest.margin, steps, peaks })
 }
 
 /// Linear extrapolation of the platform motion: the last step's twist, scaled to the new step.
