@@ -1,5 +1,5 @@
 //! A leg's stroke: the closed range of lengths its prismatic joint reaches. One type, so that "within the
-//! stroke", "clamped into it", "mid-stroke" and "both limits at once" are each written once instead of
+//! stroke", "clamped into it", "where in it" and "both limits at once" are each written once instead of
 //! indexing `[min, max]` by hand.
 
 /// The lengths `[min, max]` a leg reaches, metres (`min < max`, as the URDF loader checks).
@@ -30,11 +30,6 @@ impl Stroke {
     /// `length` moved into the stroke.
     pub fn clamp(&self, length: f64) -> f64 {
         length.clamp(self.min, self.max)
-    }
-
-    /// The middle of the stroke, metres.
-    pub fn mid(&self) -> f64 {
-        0.5 * (self.min + self.max)
     }
 
     /// The travel from one end to the other, metres.
@@ -85,7 +80,7 @@ mod tests {
             prop_assert!(s.contains(s.clamp(l)));
             prop_assert_eq!(s.contains(l), s.clamp(l) == l);
             prop_assert!((s.fraction(s.min)).abs() < 1e-12 && (s.fraction(s.max) - 1.0).abs() < 1e-12);
-            prop_assert!(s.contains(s.mid()) && !s.contains(f64::NAN));
+            prop_assert!(s.contains(s.min + 0.5 * s.travel()) && !s.contains(f64::NAN));
         }
 
         #[test]
