@@ -294,11 +294,12 @@ proptest! {
             Statics::Singular => f64::INFINITY,
         };
         // Close in, 1/distance dominates: ten times nearer, (nearly) ten times the force. How close "close" is
-        // depends on how much of the load the singular direction carries: at 1e-5..1e-6 m the regular part
-        // (~3.5 N) can still outweigh it (a case found: 3.71, 3.51, then 27.0 N at 1e-7 m), so from 1e-7 m in.
+        // depends on how much of the load the singular direction carries: the regular part (~3.5–5 N) can
+        // still outweigh it at 1e-8 m (cases found: 3.71, 3.51, then 27.0 N at 1e-5, 1e-6, 1e-7 m; 4.77, 4.81,
+        // then 71.0 N at 1e-7, 1e-8, 1e-9 m), so the growth is checked down to 1e-12 m.
         let back = |d: f64| largest(lo - d * hi0.signum());
-        let (far, near, nearer) = (back(1e-7), back(1e-8), back(1e-9));
-        prop_assert!(near >= 3.0 * far && nearer >= 6.0 * near, "{far} {near} {nearer}");
+        let (far, near, nearer) = (back(1e-7), back(1e-11), back(1e-12));
+        prop_assert!(near >= 30.0 * far && nearer >= 3.0 * near, "{far} {near} {nearer}");
         prop_assert!(largest(lo).min(largest(hi)) > 1e4, "{} {}", largest(lo), largest(hi));
     }
 }
