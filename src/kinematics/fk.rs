@@ -7,7 +7,7 @@
 //! of SPEC §2, so the solver fails exactly where the structure is singular. Allocation-free; failures are
 //! values.
 
-use super::{LockedPair, Pose};
+use super::{LockedPair, Lu6, Pose};
 use crate::model::{LEGS, RobotModel};
 use nalgebra::{Matrix6, Vector3, Vector6};
 
@@ -182,7 +182,7 @@ impl Closure {
             if it == options.max_iterations || !residual.is_finite() {
                 break;
             }
-            let Some(step) = j.lu().solve(&-r) else { return Err(FkFailure::Singular) };
+            let Some(step) = Lu6::new(j).solve(&-r) else { return Err(FkFailure::Singular) };
             let (dt, dw) = (step.fixed_rows::<3>(0).into_owned(), step.fixed_rows::<3>(3).into_owned());
             let size = dt.norm() + length * dw.norm();
             if !size.is_finite() {

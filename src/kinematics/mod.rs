@@ -10,6 +10,7 @@ mod fk;
 mod ik;
 mod lines;
 mod load;
+mod lu;
 mod pair;
 mod report;
 mod singularity;
@@ -27,6 +28,7 @@ pub use ik::{
     leg_states,
 };
 pub use lines::{LineMatrix, inverse_condition_of_gram, line_matrix};
+pub use lu::Lu6;
 pub use pair::{LockedPair, ParsePairError};
 // The pose lives below the model and the kinematics (the model's home is one); re-exported where it is used.
 pub use crate::geometry::{POSE_LIMITS, Pose, PoseError, wrap_angle};

@@ -46,7 +46,7 @@ pub use load::{GRAVITY, Load, LoadError, MAX_OFFSET, MAX_PAYLOAD, MAX_WRENCH};
 pub use report::{ForcesReport, PairForces};
 pub use uses::{LegPeaks, Limit, Rated, Uses};
 
-use super::{LegState, LineMatrix, LockedPair, Pose, leg_states, line_matrix};
+use super::{LegState, LineMatrix, LockedPair, Lu6, Pose, leg_states, line_matrix};
 use crate::model::{LEGS, Leg, RobotModel};
 use nalgebra::{Matrix6, Vector3, Vector6};
 
@@ -147,7 +147,7 @@ pub fn statics_signed(
 
 /// The scaled, factored system `Mᵀ x = b`.
 struct System {
-    lu: nalgebra::LU<f64, nalgebra::U6, nalgebra::U6>,
+    lu: Lu6,
     length: f64,
 }
 
@@ -161,10 +161,9 @@ impl System {
                 a[(r, c)] /= lm.length;
             }
         }
-        let lu = a.lu();
-        let u = lu.u();
+        let lu = Lu6::new(a);
         let (lo, hi) = (0..6)
-            .map(|k| u[(k, k)].abs())
+            .map(|k| lu.pivot(k).abs())
             .fold((f64::INFINITY, 0.0f64), |(lo, hi), v| (lo.min(v), hi.max(v)));
         (hi > 0.0 && lo / hi >= SINGULAR_PIVOT && lo.is_finite()).then_some(Self { lu, length: lm.length })
     }
