@@ -108,8 +108,7 @@ fn check_pose(
         return Err(if v.is_collision() { Status::Collision } else { Status::JointLimits });
     }
     let lm = line_matrix(&legs, &pose.translation, closure.pair, model.characteristic_length());
-    // A step `lowest` skips lies provably above the smallest margin so far, which passed the floor.
-    if lowest.step(&lm).is_some_and(|m| m < opts.singular_threshold) {
+    if lowest.below_floor(&lm) {
         return Err(Status::Singular);
     }
     let sign = if opts.forces {
@@ -164,7 +163,7 @@ pub fn drive_visiting(
     let newton = NewtonOptions { tolerance: 1e-11, max_iterations: 8, max_step: 0.02 };
     let length = model.characteristic_length();
     let mut closure = Closure { pair, phi, lengths: *from };
-    let (mut lowest, mut peaks) = (Lowest::default(), LegPeaks::default());
+    let (mut lowest, mut peaks) = (Lowest::new(opts.singular_threshold), LegPeaks::default());
     let sign0 = check_pose(model, start, &closure, opts, (&mut lowest, &mut peaks), visit)?;
     let span = (0..LEGS).map(|k| (to[k] - from[k]).abs()).fold(0.0, f64::max);
     let mut ds = if span > 0.0 { (opts.max_length_step / span).min(1.0) } else { 1.0 };
@@ -205,7 +204,7 @@ pub fn drive_visiting(
     if pose.distance(expected_end, length) > opts.end_tolerance {
         return Err(Status::BranchJump);
     }
-    Ok(Motion { end: pose, min_margin: lowest.margin, steps, peaks })
+    Ok(Motion { end: pose, min_margin: lowest.minimum(), steps, peaks })
 }
 
 /// Linear extrapolation of the platform motion: the last step's twist, scaled to the new step.
