@@ -46,12 +46,19 @@ fn far_pose() -> impl Strategy<Value = [f64; 6]> {
         .prop_map(|(x, y, z, r, p, w)| [x, y, z, r, p, w])
 }
 
+/// `default` proptest cases, or `PROPTEST_CASES` where it is set (a long stress run raises it).
+fn cases(default: u32) -> ProptestConfig {
+    ProptestConfig::with_cases(
+        std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(default),
+    )
+}
+
 fn any_pair() -> impl Strategy<Value = LockedPair> {
     (0..6usize).prop_map(|k| LockedPair::ALL[k])
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(400))]
+    #![proptest_config(cases(400))]
 
     #[test]
     fn true_pose_is_among_the_modes_in_the_workspace(pose in region_pose(), pair in any_pair()) {
@@ -60,7 +67,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(400))]
+    #![proptest_config(cases(400))]
 
     #[test]
     fn true_pose_is_among_the_modes_far_beyond(pose in far_pose(), pair in any_pair()) {
@@ -96,7 +103,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(400))]
+    #![proptest_config(cases(400))]
 
     #[test]
     fn local_fk_recovers_the_pose_from_a_close_seed(pose in region_pose(), pair in any_pair(),
@@ -383,7 +390,7 @@ fn near_singular(
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(300))]
+    #![proptest_config(cases(300))]
 
     /// The resultant sweep finds exactly the modes of the reference sweep (the method before it) at 8 times
     /// the samples, on random geometries (anchors off the base and platform planes), at random poses and, in
