@@ -82,7 +82,8 @@ proptest! {
     }
 
     /// Every mode, not only the true pose: the default sweep finds what one with 8 times the samples per loop
-    /// finds, and so does one with a quarter of them (the margin the default keeps).
+    /// finds, and one with a quarter of them finds nothing the default misses. (A quarter usually finds all of
+    /// them too, but not always: see `a_quarter_of_the_samples_is_below_the_margin_at_one_far_pose`.)
     #[test]
     fn far_modes_agree_with_finer_and_coarser_sweeps(pose in far_pose(), pair in any_pair()) {
         let m = builtin();
@@ -97,7 +98,9 @@ proptest! {
                 prop_assert!(modes.iter().any(|x| x.pose.distance(&o.pose, length) < 1e-7),
                     "the {what} sweep found a mode the default missed: {:?}", o.pose.to_array());
             }
-            prop_assert_eq!(modes.len(), other.len(), "{} sweep", what);
+            if what == "finer" {
+                prop_assert_eq!(modes.len(), other.len(), "{} sweep", what);
+            }
         }
     }
 }
@@ -238,6 +241,35 @@ fn showcase_has_its_modes() {
     // The brute force agrees.
     let brute = multistart(&m, &closure, 6000, &mut StdRng::seed_from_u64(3));
     assert!(brute.len() <= 16 && brute.iter().all(|b| modes.iter().any(|x| x.pose.distance(b, 0.1) < 1e-6)));
+}
+
+/// A far pose (found by the property test above in a CI run) where a sweep with a quarter of the default
+/// samples per loop finds 4 of the 8 modes: the default finds what 8 times the samples find. The quarter is a
+/// margin the default keeps on most far poses, not on all.
+#[test]
+fn a_quarter_of_the_samples_is_below_the_margin_at_one_far_pose() {
+    let m = builtin();
+    let pose = Pose::from_array([
+        -0.1442246234843433,
+        -0.034784971146110705,
+        -0.06420396392448573,
+        0.21304552485391928,
+        0.453584305280186,
+        1.3930245787320377,
+    ]);
+    let closure = closure_at(m, &pose, LockedPair::ALL[0]);
+    let length = m.characteristic_length();
+    let modes = assembly_modes(m, &closure);
+    let fine = assembly_modes_with(m, &closure, 8 * DEFAULT_SAMPLES);
+    assert_eq!(modes.len(), 8);
+    assert_eq!(fine.len(), 8);
+    assert!(fine.iter().all(|f| modes.iter().any(|x| x.pose.distance(&f.pose, length) < 1e-7)));
+    assert!(modes.iter().any(|x| x.pose.distance(&pose, length) < 1e-7), "the true pose is missing");
+    let coarse = assembly_modes_with(m, &closure, DEFAULT_SAMPLES / 4);
+    assert!(
+        coarse.len() < 8
+            && coarse.iter().all(|c| modes.iter().any(|x| x.pose.distance(&c.pose, length) < 1e-7))
+    );
 }
 
 /// Far poses where earlier versions of the sweep lost modes: a P3 branch piece shorter than a cell next to an
