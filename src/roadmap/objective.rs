@@ -242,9 +242,9 @@ impl<R> Price<R> {
         p
     }
 
-    /// A lower bound of what is still to come: `drive_time` seconds of driving.
-    pub fn bound(drive_time: f64) -> Self {
-        Self { drive_time, ..Self::default() }
+    /// A lower bound of what is still to come: `lock_steps` lock steps and `drive_time` seconds of driving.
+    pub fn bound(lock_steps: u32, drive_time: f64) -> Self {
+        Self { lock_steps, drive_time, ..Self::default() }
     }
 
     /// Seconds in all.

@@ -8,7 +8,11 @@
 //! [`Rank`]), so that the search compares exactly the sums the objective compares. `astar` rather than
 //! `dijkstra` because petgraph's `dijkstra` gives distances without the path; its heuristic is the drive
 //! time at the actuator speed limits straight to the goal's lengths, a lower bound of any route's drive
-//! time (a maneuver drives through its via pose, and the slowest leg's time obeys the triangle inequality).
+//! time (a maneuver drives through its via pose, and the slowest leg's time obeys the triangle inequality),
+//! with the fewest usable legs to the goal as a lower bound of the lock steps (each leg has at least one).
+//! Both are consistent, so the search's answer is the cheapest route whatever the bound; the lock steps'
+//! bound spares the default objective (lock steps first) from expanding every state with fewer lock steps
+//! than the best route, which on a 10,000-node roadmap was most of the graph.
 //!
 //! Custom: the widest path (the best achievable smallest margin, or the smallest peak use of the ratings), a
 //! bottleneck that no petgraph algorithm computes (a max–min, not a sum: no `Measure`).
@@ -283,7 +287,9 @@ pub fn shortest(g: &Graph, ends: Ends, objective: Objective, timing: &SwitchTimi
 fn shortest_by<R: Rank>(g: &Graph, ends: Ends, t: &SwitchTiming) -> Option<Path> {
     let Ends { start, goal, floor, max_use, to_goal } = ends;
     let product = Product::<R> { graph: g, floor, max_use, timing: t, rank: std::marker::PhantomData };
-    let heuristic = |s: usize| Price::<R>::bound(to_goal(s / 7));
+    let usable = |k: LegId| g.leg(k).2.is_some_and(|l| l.margin >= floor && l.peak_use <= max_use);
+    let legs = legs_to(g, goal, usable);
+    let heuristic = |s: usize| Price::<R>::bound(legs[s / 7], to_goal(s / 7));
     let (_, states) = astar(product, state(start, None), |s| s / 7 == goal, |m| m.price, heuristic)?;
     // The moves between consecutive states: the cheapest (the first of equals), as the search relaxed them.
     let mut sum = Price::<R>::default();
@@ -304,6 +310,30 @@ fn shortest_by<R: Rank>(g: &Graph, ends: Ends, t: &SwitchTiming) -> Option<Path>
     }
     Some(path)
 }
+
+/// The fewest legs from each node to `goal` through the legs `usable` lets through (a breadth-first search;
+/// [`UNREACHABLE`] where there is no such route). Every leg has at least one lock step (its switch at the via
+/// pose), so this bounds the lock steps still to come from below.
+fn legs_to(g: &Graph, goal: usize, usable: impl Fn(LegId) -> bool) -> Vec<u32> {
+    let mut legs = vec![UNREACHABLE; g.nodes()];
+    legs[goal] = 0;
+    let mut queue = std::collections::VecDeque::from([goal]);
+    while let Some(node) = queue.pop_front() {
+        let next = legs[node] + 1;
+        // Legs are driven both ways, so the legs at a node are also the legs into it.
+        for (from, k, _) in g.at(node) {
+            if legs[from] == UNREACHABLE && usable(k) {
+                legs[from] = next;
+                queue.push_back(from);
+            }
+        }
+    }
+    legs
+}
+
+/// [`legs_to`] of a node with no route to the goal: any bound is a lower bound there; this one keeps the
+/// search's sums of lock steps far from overflowing.
+const UNREACHABLE: u32 = 1 << 20;
 
 /// The largest smallest margin of any path from `start` to `goal` through legs of a peak use of at most
 /// `max_use` (a widest-path search), or `None` when the two are not connected.
@@ -438,6 +468,41 @@ mod tests {
         assert_eq!(back.order.second, Order::ALL[0].first);
         let p = shortest(&g, ends((3, 0), f64::NEG_INFINITY), Objective::Switches, &SwitchTiming::default());
         assert_eq!(p, Some(vec![(0, false)]));
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(300))]
+
+        /// On random graphs the search with the lock steps' bound finds a route as cheap as the search
+        /// without any bound (Dijkstra over the product), and the bound never exceeds what is left.
+        #[test]
+        fn the_bound_changes_no_cost(links in proptest::collection::vec(
+                                         (0usize..12, 0usize..12, 0usize..6, 0.1f64..3.0, 0.0f64..0.3), 1..60),
+                                     floor in 0.0f64..0.2) {
+            let pose = crate::kinematics::Pose::from_array([0.0; 6]);
+            let node = crate::roadmap::Node { pose, kind: crate::roadmap::NodeKind::Sample };
+            let mut r = RoadmapGraph::default();
+            (0..10).for_each(|_| { r.add_node(node); });
+            let mut g = Graph::new(&r, Uses::Stored);
+            for &(a, b, order, time, margin) in &links {
+                if a != b {
+                    g.link(a, b, leg(order, time, margin, 1.0));
+                }
+            }
+            let t = SwitchTiming::default();
+            let bounded = shortest_by::<BySwitches>(&g, ends((10, 11), floor), &t);
+            let product = Product::<BySwitches> { graph: &g, floor, max_use: f64::INFINITY, timing: &t,
+                                                 rank: std::marker::PhantomData };
+            let plain = astar(product, state(10, None), |s| s / 7 == 11, |m| m.price, |_| Price::default());
+            proptest::prop_assert_eq!(bounded.is_some(), plain.is_some());
+            if let (Some(path), Some((cost, _))) = (bounded, plain) {
+                let tally = totals(&g, &path);
+                proptest::prop_assert_eq!(tally.lock_steps, cost.lock_steps as usize);
+                proptest::prop_assert!((tally.duration() - cost.duration()).abs() <= 1e-12);
+                let usable = |k: LegId| g.leg(k).2.is_some_and(|l| l.margin >= floor);
+                proptest::prop_assert!(legs_to(&g, 11, usable)[10] as usize <= path.len());
+            }
+        }
     }
 
     #[test]
