@@ -78,10 +78,8 @@ impl Lowest {
         let r = self.floor + SLACK;
         let trace = gram.trace();
         // The trace first (no iterations), then a tight bound on λ_max.
-        let proved = [trace, f64::NAN].into_iter().find_map(|u| {
-            let u = if u.is_nan() { upper_bound(&gram, trace, &mut self.top) } else { u };
-            Ldl::of(&gram, r * r * u).map(|ldl| (ldl, r * r * u))
-        });
+        let test = |shift: f64| Ldl::of(&gram, shift).map(|ldl| (ldl, shift));
+        let proved = test(r * r * trace).or_else(|| test(r * r * upper_bound(&gram, trace, &mut self.top)));
         let Some((ldl, shift)) = proved else {
             let m = self.compute(&gram);
             return m < self.floor;
