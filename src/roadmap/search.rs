@@ -211,13 +211,21 @@ impl<R> Data for Product<'_, '_, R> {
     type EdgeWeight = Price<R>;
 }
 
+impl<R> Product<'_, '_, R> {
+    /// Leg `k` as found, where the search may use it: valid, its margin at least the floor, its peak use at
+    /// most the cap.
+    fn usable(&self, k: LegId) -> Option<LegCost> {
+        self.graph.leg(k).2.filter(|l| l.margin >= self.floor && l.peak_use <= self.max_use)
+    }
+}
+
 impl<'g, R: Rank> Product<'g, '_, R> {
     /// The moves out of state `s`.
     fn moves(self, s: usize) -> impl Iterator<Item = Move<R>> + 'g {
-        let (graph, floor, max_use, timing) = (self.graph, self.floor, self.max_use, self.timing);
+        let (graph, timing) = (self.graph, self.timing);
         let locked = locked_of(s);
         graph.at(s / 7).filter_map(move |(to, k, forward)| {
-            let leg = graph.leg(k).2.filter(|l| l.margin >= floor && l.peak_use <= max_use)?;
+            let leg = self.usable(k)?;
             let leg = driven(leg, forward);
             let price = Price::of(locked, &leg, timing);
             Some(Move { from: s, to: state(to, Some(leg.order.second)), leg: (k, forward), price })
@@ -287,8 +295,7 @@ pub fn shortest(g: &Graph, ends: Ends, objective: Objective, timing: &SwitchTimi
 fn shortest_by<R: Rank>(g: &Graph, ends: Ends, t: &SwitchTiming) -> Option<Path> {
     let Ends { start, goal, floor, max_use, to_goal } = ends;
     let product = Product::<R> { graph: g, floor, max_use, timing: t, rank: std::marker::PhantomData };
-    let usable = |k: LegId| g.leg(k).2.is_some_and(|l| l.margin >= floor && l.peak_use <= max_use);
-    let legs = legs_to(g, goal, usable);
+    let legs = legs_to(g, goal, |k| product.usable(k).is_some());
     let heuristic = |s: usize| Price::<R>::bound(legs[s / 7], to_goal(s / 7));
     let (_, states) = astar(product, state(start, None), |s| s / 7 == goal, |m| m.price, heuristic)?;
     // The moves between consecutive states: the cheapest (the first of equals), as the search relaxed them.
@@ -499,8 +506,7 @@ mod tests {
                 let tally = totals(&g, &path);
                 proptest::prop_assert_eq!(tally.lock_steps, cost.lock_steps as usize);
                 proptest::prop_assert!((tally.duration() - cost.duration()).abs() <= 1e-12);
-                let usable = |k: LegId| g.leg(k).2.is_some_and(|l| l.margin >= floor);
-                proptest::prop_assert!(legs_to(&g, 11, usable)[10] as usize <= path.len());
+                proptest::prop_assert!(legs_to(&g, 11, |k| product.usable(k).is_some())[10] as usize <= path.len());
             }
         }
     }
