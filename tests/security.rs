@@ -645,10 +645,12 @@ fn the_operators_group_reaches_the_rig_and_other_users_do_not() {
             assert!(json(&out)["ipc_prefix"].as_str().unwrap().starts_with("rbrps.g47123."), "{out}");
             break;
         }
-        assert!(
-            since.elapsed() < Duration::from_secs(10),
-            "a member of the group cannot reach the rig: {err}"
-        );
+        if since.elapsed() > Duration::from_secs(10) {
+            // Dead or alive, what the controller said (it dies of SIGTERM if it was still up).
+            ctl.sigterm();
+            let (status, _, ctl_err) = ctl.wait(Duration::from_secs(10));
+            panic!("a member of the group cannot reach the rig: {err}; the controller: {status} {ctl_err}");
+        }
         std::thread::sleep(Duration::from_millis(100));
     }
     let meta = std::fs::metadata(&root).unwrap();
@@ -662,6 +664,104 @@ fn the_operators_group_reaches_the_rig_and_other_users_do_not() {
     assert!(st.code() == Some(1) && err.contains(r) && err.contains("belongs to someone else"), "{err}");
     ctl.sigterm();
     assert!(ctl.wait(Duration::from_secs(10)).0.success());
+}
+
+#[test]
+fn a_group_controller_starts_while_members_look_at_the_rig() {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let nobody = Nobody::new();
+    for round in 0..3 {
+        let root = nobody.dir.path().join(format!("race{round}"));
+        let link = ["--rig-name", "secrace", "--ipc-root", root.to_str().unwrap(), "--ipc-group", "47123"];
+        let status = [&["rig", "status", "--json"][..], &link].concat();
+        let looking = AtomicBool::new(true);
+        let mut ctl = std::thread::scope(|s| {
+            // Members' consoles make their own segments (their own group until they give them to ours)
+            // and end, while the controller checks the universe's segments at its start.
+            for _ in 0..4 {
+                s.spawn(|| {
+                    while looking.load(Ordering::Relaxed) {
+                        nobody.rbrps(Some("47123"), &status);
+                    }
+                });
+            }
+            std::thread::sleep(Duration::from_millis(100));
+            let args = [&["controller", "--sim"][..], &link];
+            let ctl = Proc::spawn(&args.concat().iter().map(|a| a.to_string()).collect::<Vec<_>>());
+            std::thread::sleep(Duration::from_millis(1500));
+            looking.store(false, Ordering::Relaxed);
+            ctl
+        });
+        if let Some(status) = ctl.0.try_wait().unwrap() {
+            let (_, _, err) = ctl.wait(Duration::from_secs(1));
+            panic!("round {round}: the controller ended ({status}): {err}");
+        }
+        let (st, out, err) = nobody.rbrps(Some("47123"), &status);
+        assert!(st.success(), "round {round}: {out} {err}");
+        ctl.sigterm();
+        assert!(ctl.wait(Duration::from_secs(10)).0.success(), "round {round}");
+    }
+}
+
+#[test]
+fn the_secret_appears_whole_when_many_processes_make_it_at_once() {
+    use rbrps::ipc::universe::{Owner, SECRET_FILE, euid, secret};
+    for round in 0..20 {
+        let root = tempfile::tempdir().unwrap();
+        let barrier = std::sync::Barrier::new(8);
+        let found: Vec<_> = std::thread::scope(|s| {
+            let takers: Vec<_> = (0..8)
+                .map(|_| {
+                    s.spawn(|| {
+                        barrier.wait();
+                        secret(root.path(), &Owner::User(euid()))
+                    })
+                })
+                .collect();
+            takers.into_iter().map(|t| t.join().unwrap()).collect()
+        });
+        let first = found[0].clone().unwrap_or_else(|e| panic!("round {round}: {e}"));
+        assert!(found.iter().all(|f| f.as_ref() == Ok(&first)), "round {round}: {found:?}");
+        let names: Vec<_> = std::fs::read_dir(root.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+        assert_eq!(names, [SECRET_FILE], "round {round}: no draft is left");
+        assert_eq!(std::fs::read_to_string(root.path().join(SECRET_FILE)).unwrap(), first);
+    }
+}
+
+#[test]
+fn a_segment_a_group_member_just_made_is_waited_for_and_one_that_stays_foreign_is_refused() {
+    use rbrps::ipc::universe::{HANDOVER, Owner, check_segments};
+    let group = rbrps::ipc::OperatorGroup::parse("47124").unwrap();
+    let prefix = format!("rbrps.g47124.handover{}.", std::process::id());
+    let segment = Path::new("/dev/shm").join(format!("{prefix}node"));
+    std::fs::write(&segment, b"x").unwrap();
+    // As iceoryx2 leaves a member's fresh segment: the member's own group, until it gives it to ours.
+    std::os::unix::fs::chown(&segment, Some(65534), Some(65534)).unwrap();
+    let handed = std::thread::spawn({
+        let segment = segment.clone();
+        move || {
+            std::thread::sleep(Duration::from_millis(150));
+            std::os::unix::fs::chown(&segment, None, Some(47124)).unwrap();
+        }
+    });
+    let since = Instant::now();
+    let owner = Owner::Group(group);
+    assert_eq!(check_segments(&prefix, &owner).map_err(|e| e.to_string()), Ok(()));
+    assert!(since.elapsed() >= Duration::from_millis(150), "the check waited for the handover");
+    handed.join().unwrap();
+    std::os::unix::fs::chown(&segment, None, Some(65534)).unwrap();
+    let since = Instant::now();
+    let refused = check_segments(&prefix, &owner).unwrap_err().to_string();
+    std::fs::remove_file(&segment).unwrap();
+    assert!(
+        refused.contains("belongs to nobody (uid 65534)") && refused.contains(segment.to_str().unwrap()),
+        "{refused}"
+    );
+    assert!(
+        since.elapsed() < HANDOVER + Duration::from_secs(1),
+        "the wait is bounded: {:?}",
+        since.elapsed()
+    );
 }
 
 #[test]

@@ -15,7 +15,8 @@
 //! - **Segments checked at every start.** Every segment of the prefix must be ours (or the group's), not
 //!   writable by others, and not broken: iceoryx2 0.10.0 waits forever on a segment that was truncated to
 //!   0 bytes, and fails without a name on a garbled global management segment. Both are refused here first,
-//!   naming the file and what to do.
+//!   naming the file and what to do. A group member's segment that iceoryx2 has just made with the
+//!   member's own group is waited for, briefly ([`HANDOVER`]), until the member gives it to the group.
 //! - **Modes corrected.** iceoryx2 0.10.0 makes its global management segment world-writable on purpose
 //!   (`enable_global_access(true)` in `iceoryx2::node::global_management_segment`). rbrps creates that
 //!   segment itself before iceoryx2 would, with the owner's mode, and after opening its ports corrects
@@ -26,6 +27,7 @@
 use super::IpcError;
 use std::os::unix::fs::{MetadataExt, PermissionsExt};
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 /// Where POSIX shared memory lives on Linux.
 pub const SHM_DIR: &str = "/dev/shm";
@@ -368,9 +370,29 @@ pub fn segments(prefix: &str) -> Result<Vec<PathBuf>, IpcError> {
         .collect())
 }
 
+/// How long a segment another member of the group has just made may stay outside the group. iceoryx2
+/// creates a segment with its creator's own group; the member gives it to the operators' group once its
+/// ports are open, milliseconds later. A controller starting in between must wait for that, not refuse
+/// the member's file as another user's.
+pub const HANDOVER: Duration = Duration::from_secs(2);
+
 /// Checks every segment of the universe before iceoryx2 opens any (see the module docs); a segment of
-/// ours with too open a mode (the global management segment iceoryx2 made 0666) is corrected first.
+/// ours with too open a mode (the global management segment iceoryx2 made 0666) is corrected first. A
+/// group member's segment younger than [`HANDOVER`] is waited for (at most [`HANDOVER`] in all).
 pub fn check_segments(prefix: &str, owner: &Owner) -> Result<(), IpcError> {
+    let deadline = Instant::now() + HANDOVER;
+    loop {
+        match first_problem(prefix, owner)? {
+            None => return Ok(()),
+            Some((path, problem)) if Instant::now() < deadline && in_handover(&path, &problem, owner) => {
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            Some((path, problem)) => return Err(IpcError::Segment { path, problem }),
+        }
+    }
+}
+
+fn first_problem(prefix: &str, owner: &Owner) -> Result<Option<(PathBuf, SegmentProblem)>, IpcError> {
     let me = euid();
     for path in segments(prefix)? {
         if let Ok(meta) = std::fs::symlink_metadata(&path)
@@ -380,57 +402,77 @@ pub fn check_segments(prefix: &str, owner: &Owner) -> Result<(), IpcError> {
             set_mode(&path, &meta, owner)?;
         }
         if let Some(problem) = segment_problem(&path, owner)? {
-            return Err(IpcError::Segment { path, problem });
+            return Ok(Some((path, problem)));
         }
     }
-    Ok(())
+    Ok(None)
+}
+
+/// Whether `problem` may be a group member's fresh segment not yet given to the group: only in a group's
+/// universe (nobody outside the group knows its prefix), and only for a file changed less than
+/// [`HANDOVER`] ago (giving it to the group changes it again, so a file that stays foreign ages out). A
+/// member's segment that is gone meanwhile (the member ended) is no problem either: look again.
+fn in_handover(path: &Path, problem: &SegmentProblem, owner: &Owner) -> bool {
+    if !matches!((owner, problem), (Owner::Group(_), SegmentProblem::Foreign { .. })) {
+        return false;
+    }
+    match std::fs::symlink_metadata(path) {
+        Ok(m) => {
+            let nanos = Duration::new(m.ctime().max(0) as u64, m.ctime_nsec().clamp(0, 999_999_999) as u32);
+            (std::time::UNIX_EPOCH + nanos).elapsed().is_ok_and(|age| age < HANDOVER)
+        }
+        Err(e) => e.kind() == std::io::ErrorKind::NotFound,
+    }
 }
 
 /// The universe's secret: read from [`SECRET_FILE`] in the (checked) root, or made and written there the
 /// first time. Refuses a file that is not the owner's, or not 16 hex digits.
+///
+/// The file appears whole or not at all: the secret is written to a file of this process's own first,
+/// then hard-linked to its name, which fails if another process was first (the controller and an
+/// operator's console may start together). A reader never meets a secret half written, so there is
+/// nothing to wait for.
 pub fn secret(root: &Path, owner: &Owner) -> Result<String, IpcError> {
-    use std::io::Write;
-    use std::os::unix::fs::OpenOptionsExt;
     let path = root.join(SECRET_FILE);
-    let fresh = format!("{:016x}", random_u64(&path)?);
-    let created = std::fs::OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .mode(0o600)
-        .custom_flags(libc::O_NOFOLLOW)
-        .open(&path);
-    match created {
-        Ok(mut file) => {
-            let meta = file.metadata().map_err(|e| io_error(&path, "inspect the secret", e))?;
-            set_mode(&path, &meta, owner)?;
-            file.write_all(fresh.as_bytes()).map_err(|e| io_error(&path, "write the secret", e))?;
-            return Ok(fresh);
+    if !path.exists() {
+        let fresh = format!("{:016x}", random_u64(&path)?);
+        let draft = root.join(format!(".{SECRET_FILE}.{}.{fresh}", std::process::id()));
+        let linked = write_draft(&draft, &fresh, owner).and_then(|()| {
+            std::fs::hard_link(&draft, &path).map_err(|e| io_error(&path, "create the secret", e))
+        });
+        let _ = std::fs::remove_file(&draft);
+        match linked {
+            Ok(()) => return Ok(fresh),
+            Err(IpcError::Io { .. }) if path.exists() => {}
+            Err(e) => return Err(e),
         }
-        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {}
-        Err(e) => return Err(io_error(&path, "create the secret", e)),
     }
     read_secret(&path, owner)
 }
 
+/// Writes `secret` to the new file `draft`, with the owner's mode.
+fn write_draft(draft: &Path, secret: &str, owner: &Owner) -> Result<(), IpcError> {
+    use std::io::Write;
+    use std::os::unix::fs::OpenOptionsExt;
+    let mut file = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .mode(0o600)
+        .custom_flags(libc::O_NOFOLLOW)
+        .open(draft)
+        .map_err(|e| io_error(draft, "create the secret", e))?;
+    let meta = file.metadata().map_err(|e| io_error(draft, "inspect the secret", e))?;
+    set_mode(draft, &meta, owner)?;
+    file.write_all(secret.as_bytes()).map_err(|e| io_error(draft, "write the secret", e))
+}
+
 fn read_secret(path: &Path, owner: &Owner) -> Result<String, IpcError> {
-    let meta = std::fs::symlink_metadata(path).map_err(|e| io_error(path, "inspect the secret", e))?;
-    if let Some(problem) =
-        segment_problem(path, owner)?.filter(|p| !matches!(p, SegmentProblem::Truncated { .. }))
-    {
+    if let Some(problem) = segment_problem(path, owner)? {
         return Err(IpcError::Segment { path: path.to_path_buf(), problem });
     }
-    // A secret being written by another process of ours right now: give it a moment.
-    for _ in 0..50 {
-        let text = std::fs::read_to_string(path).map_err(|e| io_error(path, "read the secret", e))?;
-        if text.len() == 16 && text.bytes().all(|b| b.is_ascii_hexdigit()) {
-            return Ok(text);
-        }
-        if !text.is_empty()
-            || meta.modified().ok().and_then(|m| m.elapsed().ok()) > Some(std::time::Duration::from_secs(1))
-        {
-            break;
-        }
-        std::thread::sleep(std::time::Duration::from_millis(2));
+    let text = std::fs::read_to_string(path).map_err(|e| io_error(path, "read the secret", e))?;
+    if text.len() == 16 && text.bytes().all(|b| b.is_ascii_hexdigit()) {
+        return Ok(text);
     }
     Err(IpcError::Segment {
         path: path.to_path_buf(),
