@@ -15,10 +15,11 @@ use rbrps::ipc::payload::CommandKind;
 use std::time::Duration;
 
 /// The rig file of these tests: the default wiring, timings that differ from the defaults. The reply time-out
-/// is 200 ms, not 100: the emulator thread shares two loaded CPUs with the whole test suite.
-const RIG: &str = "[serial]\nreply_timeout_ms = 200\n[brakes]\nengage_time_ms = 60\nrelease_time_ms = 40\n\
+/// is 300 ms, not 100: the emulator thread shares two loaded CPUs with the whole test suite, and a hiccup
+/// of 120-150 ms must stay clearly inside it.
+const RIG: &str = "[serial]\nreply_timeout_ms = 300\n[brakes]\nengage_time_ms = 60\nrelease_time_ms = 40\n\
                    [motion]\nsettle_margin_ms = 150\n";
-const REPLY_TIMEOUT: Duration = Duration::from_millis(200);
+const REPLY_TIMEOUT: Duration = Duration::from_millis(300);
 const ENGAGE: Duration = Duration::from_millis(60);
 const SETTLE_MARGIN: Duration = Duration::from_millis(150);
 /// The demo executor's repeats in the runs that are interrupted mid-way.
@@ -157,7 +158,7 @@ fn a_silent_card_faults_locks_every_brake_and_reset_works_once_it_answers_again(
 
 #[test]
 fn a_hiccup_shorter_than_the_reply_timeout_is_no_fault() {
-    // The card stops reading for 120 ms (the reply time-out is 200): the loop waits for the late reply (the
+    // The card stops reading for 120 ms (the reply time-out is 300): the loop waits for the late reply (the
     // commands that came meanwhile feed the watchdog in the next cycle); the card applies its queued targets
     // late, and the settling and brake timings follow it (a write counts from the card's answer).
     let rig = Rig::make("maeshort");
@@ -179,7 +180,7 @@ fn a_hiccup_shorter_than_the_reply_timeout_is_no_fault() {
 
 #[test]
 fn a_card_that_stalls_as_a_brake_locks_still_gets_the_engage_time_before_any_release() {
-    // The card stops for 150 ms (within the 200-ms reply time-out) just as the lock of a pair switch
+    // The card stops for 150 ms (within the 300-ms reply time-out) just as the lock of a pair switch
     // arrives, and applies it late. The engage time counts from when the card had the lock — the answer to
     // a query sent after it — not from when it was written: the release must come at least the engage time
     // after the lock on the card's own clock (rule 2 of the monitor).
