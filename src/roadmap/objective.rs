@@ -284,6 +284,8 @@ impl<R: Rank> PartialOrd for Price<R> {
 
 /// How an objective orders the sums of the search (the margin parts are the search's floor).
 pub trait Rank: Copy + std::fmt::Debug + 'static {
+    /// Whether [`Rank::key`] reads the lock steps (else the search need not bound them).
+    const COUNTS_LOCK_STEPS: bool;
     /// The key compared lexicographically.
     fn key<R>(p: &Price<R>) -> [f64; 2];
 }
@@ -299,16 +301,19 @@ pub struct BySwitches;
 pub struct ByTime;
 
 impl Rank for ByCost {
+    const COUNTS_LOCK_STEPS: bool = false;
     fn key<R>(p: &Price<R>) -> [f64; 2] {
         [p.cost, p.duration()]
     }
 }
 impl Rank for BySwitches {
+    const COUNTS_LOCK_STEPS: bool = true;
     fn key<R>(p: &Price<R>) -> [f64; 2] {
         [f64::from(p.lock_steps), p.duration()]
     }
 }
 impl Rank for ByTime {
+    const COUNTS_LOCK_STEPS: bool = false;
     fn key<R>(p: &Price<R>) -> [f64; 2] {
         [p.duration(), 0.0]
     }

@@ -295,8 +295,9 @@ pub fn shortest(g: &Graph, ends: Ends, objective: Objective, timing: &SwitchTimi
 fn shortest_by<R: Rank>(g: &Graph, ends: Ends, t: &SwitchTiming) -> Option<Path> {
     let Ends { start, goal, floor, max_use, to_goal } = ends;
     let product = Product::<R> { graph: g, floor, max_use, timing: t, rank: std::marker::PhantomData };
-    let legs = legs_to(g, goal, |k| product.usable(k).is_some());
-    let heuristic = |s: usize| Price::<R>::bound(legs[s / 7], to_goal(s / 7));
+    // The lock steps' bound only where the rank reads them (it changes no other rank's order).
+    let legs = if R::COUNTS_LOCK_STEPS { legs_to(g, goal, |k| product.usable(k).is_some()) } else { vec![] };
+    let heuristic = |s: usize| Price::<R>::bound(legs.get(s / 7).copied().unwrap_or(0), to_goal(s / 7));
     let (_, states) = astar(product, state(start, None), |s| s / 7 == goal, |m| m.price, heuristic)?;
     // The moves between consecutive states: the cheapest (the first of equals), as the search relaxed them.
     let mut sum = Price::<R>::default();
