@@ -82,16 +82,9 @@ fn roadmap_file_round_trips() {
     assert_eq!(back.stats, roadmap().stats);
     assert_eq!(back.options, roadmap().options);
     assert_eq!(options_of(&bytes), Some(roadmap().options));
-    // Node poses and what the search reads to the last bit; the via pose (display, export) in single
-    // precision.
+    // Node poses and every edge to the last bit (the via pose is single precision in memory too).
     assert!(back.nodes().eq(roadmap().nodes()));
-    for ((a0, b0, a), (a1, b1, b)) in back.edges().zip(roadmap().edges()) {
-        assert_eq!(
-            (a0, b0, a.order, a.cost, a.paper_cost, a.margin, a.drive_time),
-            (a1, b1, b.order, b.cost, b.paper_cost, b.margin, b.drive_time)
-        );
-        assert!(a.via.distance(&b.via, 0.1) < 1e-6, "{:?} vs {:?}", a.via, b.via);
-    }
+    assert!(back.edges().eq(roadmap().edges()));
     assert_eq!(to_bytes(&back), bytes, "written again, the same bytes");
 }
 

@@ -220,7 +220,7 @@ fn edges_of((a, b): (usize, usize), found: &Found, out: &mut RoadmapGraph) {
 fn edge(l: &RouteLeg) -> Edge {
     Edge {
         order: l.order,
-        via: l.via,
+        via: Edge::via_of(&l.via),
         cost: l.cost,
         paper_cost: l.paper_cost,
         margin: l.margin,

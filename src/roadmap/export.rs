@@ -136,7 +136,7 @@ pub fn to_graphml(model: &RobotModel, roadmap: &Roadmap) -> String {
     for (k, (a, b, e)) in roadmap.edges().enumerate() {
         let _ = write!(s, "    <edge id=\"e{k}\" source=\"n{a}\" target=\"n{b}\">");
         let _ = write!(s, "<data key=\"edge_order\">{}</data>", e.order);
-        for (name, v) in POSE.iter().zip(e.via.to_array()) {
+        for (name, v) in POSE.iter().zip(e.via.map(f64::from)) {
             let _ = write!(s, "<data key=\"edge_via_{name}\">{v}</data>");
         }
         for (name, v) in numbers(e) {
@@ -188,7 +188,7 @@ pub fn to_node_link_json(model: &RobotModel, roadmap: &Roadmap) -> String {
             *key += 1;
             let mut v = json!({
                 "source": a, "target": b, "key": *key - 1,
-                "order": e.order.one_based(), "via": e.via.to_array(),
+                "order": e.order.one_based(), "via": e.via.map(f64::from),
             });
             for (name, x) in numbers(e) {
                 v[name] = json!(x);

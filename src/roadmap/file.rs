@@ -304,7 +304,7 @@ pub fn to_bytes(r: &Roadmap) -> Vec<u8> {
         r.edges().for_each(|(_, _, e)| out.extend_from_slice(&(c.get)(e).to_le_bytes()));
     }
     for (_, _, e) in r.edges() {
-        e.via.to_array().iter().for_each(|v| out.extend_from_slice(&(*v as f32).to_le_bytes()));
+        e.via.iter().for_each(|v| out.extend_from_slice(&v.to_le_bytes()));
     }
     let digest = Sha256::digest(&out);
     out.extend_from_slice(&digest);
@@ -524,7 +524,7 @@ fn read_edges(
     }
     let blank = Edge {
         order: Order::ALL[0],
-        via: Pose::from_array([0.0; 6]),
+        via: [0.0; 6],
         cost: 0.0,
         paper_cost: 0.0,
         margin: 0.0,
@@ -545,7 +545,7 @@ fn read_edges(
         if cost == CostKind::Paper {
             e.paper_cost = e.cost.min(UNDEFINED_COST);
         }
-        e.via = Pose::from_array(via_of(&vias[24 * k..24 * k + 24]));
+        e.via = via_of(&vias[24 * k..24 * k + 24]);
         graph.add_edge(a, b, e);
     }
     Ok(())
@@ -585,10 +585,8 @@ fn f64s_of(bytes: &[u8]) -> impl Iterator<Item = f64> + '_ {
 }
 
 /// A via pose's six single-precision numbers.
-fn via_of(via: &[u8]) -> [f64; 6] {
-    std::array::from_fn(|i| {
-        f64::from(f32::from_le_bytes(via[4 * i..4 * i + 4].try_into().expect("four bytes")))
-    })
+fn via_of(via: &[u8]) -> [f32; 6] {
+    std::array::from_fn(|i| f32::from_le_bytes(via[4 * i..4 * i + 4].try_into().expect("four bytes")))
 }
 
 /// The name of a roadmap built for the robot `model_hash` with `opts` in this format: the hex SHA-256 of the

@@ -66,8 +66,11 @@ pub struct Node {
 pub struct Edge {
     /// The two pairs locked in turn, driving from the source node to the target.
     pub order: Order,
-    /// The via pose.
-    pub via: Pose,
+    /// The via pose `[x, y, z, roll, pitch, yaw]` (SPEC §1 angles) in single precision, as the file keeps
+    /// it: for display and export only, since a query finds every maneuver it uses again from the robot,
+    /// exact via pose included (module `recheck`). Four times smaller than a [`Pose`], and no rotation to
+    /// make for each of a large roadmap's edges as it loads.
+    pub via: [f32; 6],
     /// The maneuver's cost as built (`ManeuverOptions::cost`: the paper's `1/n` by default).
     pub cost: f64,
     /// The paper's cost, `1/n` at the via pose (the worse of the two pairs), whatever the build's cost.
@@ -87,6 +90,16 @@ pub struct Edge {
 impl Edge {
     /// Pair switches inside the maneuver (from its first pair to its second).
     pub const SWITCHES: usize = 1;
+
+    /// `via` as it is kept: each number rounded to single precision.
+    pub fn via_of(pose: &Pose) -> [f32; 6] {
+        pose.to_array().map(|v| v as f32)
+    }
+
+    /// The via pose, from its single-precision numbers.
+    pub fn via_pose(&self) -> Pose {
+        Pose::from_array(self.via.map(f64::from))
+    }
 }
 
 /// Table II of the paper (SPEC §3 `stats`), plus how many samples were redrawn. Each discarded maneuver

@@ -83,7 +83,9 @@ pub fn log_roadmap(
     let rank = cost_ranks(roadmap);
     let strips: Vec<[[f32; 3]; 3]> = roadmap
         .edges()
-        .map(|(a, b, e)| [p3(&roadmap.node(a).pose), p3(&e.via), p3(&roadmap.node(b).pose)])
+        .map(|(a, b, e)| {
+            [p3(&roadmap.node(a).pose), [e.via[0], e.via[1], e.via[2]], p3(&roadmap.node(b).pose)]
+        })
         .collect();
     // Cheap connections bright, opaque and wide; costly ones dark, faint and thin.
     rec.log_static(
