@@ -87,6 +87,19 @@ impl Nobody {
     }
 }
 
+/// Removes what the universe of the temporary root `root` left in `/dev/shm`: iceoryx2 keeps a universe's
+/// global management segment after its last process, and with a group a segment another operator made (the
+/// directory is sticky), so each test's fresh root would leave one more file behind.
+fn forget_universe(root: &Path) {
+    let Ok(secret) = std::fs::read_to_string(root.join(rbrps::ipc::universe::SECRET_FILE)) else { return };
+    let ours = |name: &str| name.starts_with("rbrps.") && name.contains(&format!(".{secret}."));
+    for entry in std::fs::read_dir("/dev/shm").unwrap().flatten() {
+        if ours(&entry.file_name().to_string_lossy()) {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+}
+
 /// A universe with a simulated-rig controller that is up, and a watcher of its state.
 fn start(tag: &str, extra: &[&str]) -> (Universe, Proc, Watcher) {
     common::procs::start_sim(tag, extra)
@@ -225,6 +238,7 @@ fn a_root_another_user_made_or_others_can_write_is_refused_naming_path_owner_and
     let (status, out, err) = nobody.rbrps(None, &["rig", "status", "--ipc-root", squat.to_str().unwrap()]);
     assert_eq!(status.code(), Some(1), "{out} {err}");
     assert!(err.contains("no controller answering"), "{err}");
+    forget_universe(&squat);
     u.finish();
 }
 
@@ -664,6 +678,7 @@ fn the_operators_group_reaches_the_rig_and_other_users_do_not() {
     assert!(st.code() == Some(1) && err.contains(r) && err.contains("belongs to someone else"), "{err}");
     ctl.sigterm();
     assert!(ctl.wait(Duration::from_secs(10)).0.success());
+    forget_universe(&root);
 }
 
 #[test]
@@ -700,6 +715,7 @@ fn a_group_controller_starts_while_members_look_at_the_rig() {
         assert!(st.success(), "round {round}: {out} {err}");
         ctl.sigterm();
         assert!(ctl.wait(Duration::from_secs(10)).0.success(), "round {round}");
+        forget_universe(&root);
     }
 }
 
