@@ -95,11 +95,6 @@ impl Edge {
     pub fn via_of(pose: &Pose) -> [f32; 6] {
         pose.to_array().map(|v| v as f32)
     }
-
-    /// The via pose, from its single-precision numbers.
-    pub fn via_pose(&self) -> Pose {
-        Pose::from_array(self.via.map(f64::from))
-    }
 }
 
 /// Table II of the paper (SPEC §3 `stats`), plus how many samples were redrawn. Each discarded maneuver
