@@ -9,7 +9,8 @@
 //! `dijkstra` because petgraph's `dijkstra` gives distances without the path; its heuristic is the drive
 //! time at the actuator speed limits straight to the goal's lengths, a lower bound of any route's drive
 //! time (a maneuver drives through its via pose, and the slowest leg's time obeys the triangle inequality),
-//! with the fewest usable legs to the goal as a lower bound of the lock steps (each leg has at least one).
+//! with the fewest usable legs to the goal as a lower bound of the lock steps (each leg has at least one),
+//! counted only for the ranks whose key reads lock steps ([`Rank::COUNTS_LOCK_STEPS`]).
 //! Both are consistent, so the search's answer is the cheapest route whatever the bound; the lock steps'
 //! bound spares the default objective (lock steps first) from expanding every state with fewer lock steps
 //! than the best route, which on a 10,000-node roadmap was most of the graph.
